@@ -1,0 +1,634 @@
+//! Per-lap evaluation metrics (S10.1, S10.2) from a ground-truth robot log.
+//!
+//! Each record of the log stands for one control period `dt` (the header's
+//! value), the interval that ends at the record's state. Definitions, per
+//! lap (see [`crate::laps`] for how a log is split into laps):
+//!
+//! | metric | unit | definition |
+//! |---|---|---|
+//! | IDV | s | `dt` x records with `d_h < 0.5 + r_r`, `d_h` the robot-centre to nearest pedestrian-centre distance, `r_r` the header's `footprint_radius` |
+//! | NCO | s | `dt` x records with `distance_to_static(robot centre) < body_radius + 0.1` (= 0.4 m) |
+//! | UFS | s | `dt` x records with the robot centre on uneven floor ([`StaticMap::on_uneven_floor`]) |
+//! | CP, CO | # | rising edges of the pedestrian / static contact flag; the previous record of the run (also across a lap boundary) is the reference, so a contact that lasts across the boundary counts once, in the lap where it began |
+//! | Int | # | records with an intervention trigger |
+//! | SPL | – | `S l / max(p, l)`, `p` the driven path length of the lap (including teleoperated driving), `l` the shortest collision-free lap length |
+//! | STL | – | `S t* / max(t, t*)`, `t* = l / 0.5 m/s`, `t = dt x records` the lap time (including teleoperation) |
+//! | S | – | 1 when the lap was completed (interventions do not fail a lap), else 0 |
+//! | min_ped_dist | m | minimum `d_h` over the lap; empty when no pedestrian was present |
+//! | jerk_linear, jerk_angular | m/s^3, rad/s^3 | RMS jerk of the measured velocity, see [`crate::jerk`] |
+//! | ped_extra_path, ped_extra_time | m, s | pedestrian disturbance vs the counterfactual run, summed over pedestrians, see [`crate::pedestrian_disturbance`]; empty without a counterfactual log |
+//!
+//! The driven path of the first lap starts at the header's `start_pose`.
+//! With `include_teleoperated = false`, teleoperated records are left out of
+//! IDV, NCO, UFS, CP and CO (not of Int, the lap time or the path length).
+
+use serde::{Deserialize, Serialize};
+
+use crate::StaticMap;
+use crate::jerk::{jerk_series, rms};
+use crate::laps::{LapSplitError, split_laps};
+use crate::pedestrian_disturbance::{DisturbanceConfig, DisturbanceError, DisturbanceSeries};
+use crate::summary::MetricRow;
+use crate::trajectory_log::{CounterfactualLog, RobotLog, TrajectoryHeader};
+
+/// Configuration of the metrics; thresholds are margins on the logged robot radii.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsConfig {
+    /// IDV threshold margin: `d_h < intimate_margin + footprint_radius` (default: `0.5` m, i.e. 1.0 m).
+    pub intimate_margin: f32,
+    /// NCO threshold margin: distance `< body_radius + near_collision_margin` (default: `0.1` m, i.e. 0.4 m).
+    pub near_collision_margin: f32,
+    /// Reference speed of STL's `t* = l / v` (default: `0.5` m/s).
+    pub reference_speed: f32,
+    /// Count teleoperated records in IDV, NCO, UFS, CP and CO (default: `true`).
+    pub include_teleoperated: bool,
+    /// Pedestrian-disturbance settings.
+    pub disturbance: DisturbanceConfig,
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        Self {
+            intimate_margin: 0.5,
+            near_collision_margin: 0.1,
+            reference_speed: selfi_core::constants::REFERENCE_SPEED,
+            include_teleoperated: true,
+            disturbance: DisturbanceConfig::default(),
+        }
+    }
+}
+
+impl MetricsConfig {
+    /// Check every field; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), MetricsError> {
+        let bad = |field: &'static str, reason: String| {
+            Err(MetricsError::InvalidConfig { field, reason })
+        };
+        if !(self.intimate_margin.is_finite() && self.intimate_margin >= 0.0) {
+            return bad(
+                "intimate_margin",
+                format!("must be finite and >= 0 m, found {}", self.intimate_margin),
+            );
+        }
+        if !(self.near_collision_margin.is_finite() && self.near_collision_margin >= 0.0) {
+            return bad(
+                "near_collision_margin",
+                format!(
+                    "must be finite and >= 0 m, found {}",
+                    self.near_collision_margin
+                ),
+            );
+        }
+        if !(self.reference_speed.is_finite() && self.reference_speed > 0.0) {
+            return bad(
+                "reference_speed",
+                format!("must be finite and > 0 m/s, found {}", self.reference_speed),
+            );
+        }
+        self.disturbance.validate()?;
+        Ok(())
+    }
+}
+
+/// Why metrics could not be computed.
+#[derive(Debug, thiserror::Error)]
+pub enum MetricsError {
+    /// A configuration value is out of range.
+    #[error("metrics config: field `{field}`: {reason}")]
+    InvalidConfig {
+        /// The field.
+        field: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The shortest lap length is not a positive number.
+    #[error("shortest lap length must be finite and > 0 m, found {0}")]
+    InvalidShortestLength(f32),
+    /// The log's lap structure is broken.
+    #[error(transparent)]
+    Laps(#[from] LapSplitError),
+    /// The disturbance could not be computed.
+    #[error(transparent)]
+    Disturbance(#[from] DisturbanceError),
+    /// The counterfactual log does not belong to the robot run.
+    #[error(
+        "counterfactual log does not match the robot log: header field `{field}` is {counterfactual} instead of {robot}"
+    )]
+    CounterfactualMismatch {
+        /// Header field that differs.
+        field: &'static str,
+        /// Value in the robot log.
+        robot: String,
+        /// Value in the counterfactual log.
+        counterfactual: String,
+    },
+}
+
+/// Metrics of one lap (units in the field docs; column names in [`LapMetrics::COLUMNS`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LapMetrics {
+    /// Lap index from the log.
+    pub lap: u32,
+    /// Intimate-distance violation duration (s).
+    pub idv: f32,
+    /// Near-collision duration (s).
+    pub nco: f32,
+    /// Duration on uneven floor (s).
+    pub ufs: f32,
+    /// Collisions with pedestrians (#).
+    pub cp: u32,
+    /// Collisions with static objects (#).
+    pub co: u32,
+    /// Interventions (#).
+    pub int: u32,
+    /// Success weighted by path length.
+    pub spl: f32,
+    /// Success weighted by time length.
+    pub stl: f32,
+    /// Minimum robot–pedestrian centre distance (m); `None` without pedestrians.
+    pub min_ped_dist: Option<f32>,
+    /// RMS linear jerk (m/s^3); `None` without samples.
+    pub jerk_linear: Option<f32>,
+    /// RMS angular jerk (rad/s^3); `None` without samples.
+    pub jerk_angular: Option<f32>,
+    /// Pedestrians' extra path length vs the counterfactual run, summed (m).
+    pub ped_extra_path: Option<f32>,
+    /// Pedestrians' extra time vs the counterfactual run, summed (s).
+    pub ped_extra_time: Option<f32>,
+    /// Lap time `t` (s).
+    pub lap_time: f32,
+    /// Driven path length `p` (m).
+    pub path_length: f32,
+    /// Shortest collision-free lap length `l` (m).
+    pub shortest_length: f32,
+    /// Whether the lap was completed (`S = 1`).
+    pub completed: bool,
+}
+
+impl LapMetrics {
+    /// Column names in paper order, then the extras (the `lap` column excluded).
+    pub const COLUMNS: [&'static str; 17] = [
+        "IDV",
+        "NCO",
+        "UFS",
+        "CP",
+        "CO",
+        "Int",
+        "SPL",
+        "STL",
+        "min_ped_dist",
+        "jerk_linear",
+        "jerk_angular",
+        "ped_extra_path",
+        "ped_extra_time",
+        "lap_time",
+        "path_length",
+        "shortest_length",
+        "completed",
+    ];
+
+    /// Values in the order of [`LapMetrics::COLUMNS`]; `completed` is 0 or 1.
+    pub fn values(&self) -> [Option<f64>; 17] {
+        let f = |x: f32| Some(f64::from(x));
+        let o = |x: Option<f32>| x.map(f64::from);
+        [
+            f(self.idv),
+            f(self.nco),
+            f(self.ufs),
+            Some(f64::from(self.cp)),
+            Some(f64::from(self.co)),
+            Some(f64::from(self.int)),
+            f(self.spl),
+            f(self.stl),
+            o(self.min_ped_dist),
+            o(self.jerk_linear),
+            o(self.jerk_angular),
+            o(self.ped_extra_path),
+            o(self.ped_extra_time),
+            f(self.lap_time),
+            f(self.path_length),
+            f(self.shortest_length),
+            Some(if self.completed { 1.0 } else { 0.0 }),
+        ]
+    }
+}
+
+impl MetricRow for LapMetrics {
+    fn metric_values(&self) -> Vec<(String, Option<f64>)> {
+        Self::COLUMNS
+            .iter()
+            .zip(self.values())
+            .map(|(name, v)| ((*name).to_owned(), v))
+            .collect()
+    }
+}
+
+/// Compute the metrics of every lap of `log` (including a trailing incomplete lap).
+///
+/// `shortest_length` is the lap's `l` (m), e.g. from
+/// [`crate::shortest_lap_length`] on the same map and the header's route.
+/// `counterfactual` enables the disturbance columns.
+pub fn lap_metrics(
+    log: &RobotLog,
+    map: &(impl StaticMap + ?Sized),
+    shortest_length: f32,
+    counterfactual: Option<&CounterfactualLog>,
+    config: &MetricsConfig,
+) -> Result<Vec<LapMetrics>, MetricsError> {
+    config.validate()?;
+    if !(shortest_length.is_finite() && shortest_length > 0.0) {
+        return Err(MetricsError::InvalidShortestLength(shortest_length));
+    }
+    let h = &log.header;
+    let records = &log.records;
+    let laps = split_laps(records)?;
+    let disturbance = match counterfactual {
+        Some(cf) => {
+            check_counterfactual(h, &cf.header)?;
+            Some(DisturbanceSeries::compute(
+                records,
+                &cf.records,
+                h.dt,
+                &config.disturbance,
+            )?)
+        }
+        None => None,
+    };
+    let velocities: Vec<_> = records.iter().map(|r| r.velocity).collect();
+    let jerk = jerk_series(&velocities, h.dt);
+    let intimate = config.intimate_margin + h.footprint_radius;
+    let near = config.near_collision_margin + h.body_radius;
+    let t_star = shortest_length / config.reference_speed;
+
+    let mut out = Vec::with_capacity(laps.len());
+    for span in laps {
+        let mut m = LapMetrics {
+            lap: span.lap,
+            idv: 0.0,
+            nco: 0.0,
+            ufs: 0.0,
+            cp: 0,
+            co: 0,
+            int: 0,
+            spl: 0.0,
+            stl: 0.0,
+            min_ped_dist: None,
+            jerk_linear: None,
+            jerk_angular: None,
+            ped_extra_path: None,
+            ped_extra_time: None,
+            lap_time: 0.0,
+            path_length: 0.0,
+            shortest_length,
+            completed: span.completed,
+        };
+        let (mut n_idv, mut n_nco, mut n_ufs) = (0u32, 0u32, 0u32);
+        for k in span.records.clone() {
+            let r = &records[k];
+            let prev = k.checked_sub(1).map(|i| &records[i]);
+            let prev_pos = prev.map_or(h.start_pose.position(), |p| p.position());
+            m.path_length += (r.position() - prev_pos).norm();
+            m.int += u32::from(r.intervention.is_some());
+            let d_h = r.nearest_pedestrian_distance();
+            if let Some(d) = d_h {
+                m.min_ped_dist = Some(m.min_ped_dist.map_or(d, |x| x.min(d)));
+            }
+            if r.teleoperated && !config.include_teleoperated {
+                continue;
+            }
+            n_idv += u32::from(d_h.is_some_and(|d| d < intimate));
+            n_nco += u32::from(map.distance_to_static(r.position()) < near);
+            n_ufs += u32::from(map.on_uneven_floor(r.position()));
+            let (prev_ped, prev_static) = prev.map_or((false, false), |p| {
+                (p.contacts.pedestrian, p.contacts.static_obstacle)
+            });
+            m.cp += u32::from(r.contacts.pedestrian && !prev_ped);
+            m.co += u32::from(r.contacts.static_obstacle && !prev_static);
+        }
+        let n = span.records.len() as f32;
+        m.idv = n_idv as f32 * h.dt;
+        m.nco = n_nco as f32 * h.dt;
+        m.ufs = n_ufs as f32 * h.dt;
+        m.lap_time = n * h.dt;
+        let success = if span.completed { 1.0 } else { 0.0 };
+        m.spl = success * shortest_length / m.path_length.max(shortest_length);
+        m.stl = success * t_star / m.lap_time.max(t_star);
+        let lap_jerk: Vec<_> = jerk[span.records.clone()]
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
+        m.jerk_linear = rms(lap_jerk.iter().map(|j| j.0));
+        m.jerk_angular = rms(lap_jerk.iter().map(|j| j.1));
+        if let Some(d) = &disturbance {
+            let (path, time) = d.total_over(span.records.clone());
+            m.ped_extra_path = Some(path);
+            m.ped_extra_time = Some(time);
+        }
+        out.push(m);
+    }
+    Ok(out)
+}
+
+fn check_counterfactual(
+    robot: &TrajectoryHeader,
+    cf: &TrajectoryHeader,
+) -> Result<(), MetricsError> {
+    let mismatch = |field: &'static str, r: String, c: String| {
+        if r == c {
+            Ok(())
+        } else {
+            Err(MetricsError::CounterfactualMismatch {
+                field,
+                robot: r,
+                counterfactual: c,
+            })
+        }
+    };
+    mismatch("scenario", robot.scenario.clone(), cf.scenario.clone())?;
+    mismatch("seed", robot.seed.to_string(), cf.seed.to_string())?;
+    mismatch("dt", robot.dt.to_string(), cf.dt.to_string())?;
+    mismatch(
+        "obstacle_set",
+        format!("{:?}", robot.obstacle_set),
+        format!("{:?}", cf.obstacle_set),
+    )?;
+    if robot.scenario_source != cf.scenario_source {
+        return Err(MetricsError::CounterfactualMismatch {
+            field: "scenario_source",
+            robot: format!("{} bytes", robot.scenario_source.len()),
+            counterfactual: format!("{} bytes of different text", cf.scenario_source.len()),
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Polygon;
+    use crate::laps::tests::rec;
+    use crate::trajectory_log::{
+        InterventionTrigger, LogKind, ObstacleSet, PedestrianFrame, PedestrianRecord, PoseRecord,
+        StepRecord, TrajectoryLog,
+    };
+    use crate::{ObjectKind, PrimitiveMap};
+    use approx::assert_relative_eq;
+    use nalgebra::Point2;
+    use selfi_core::Action;
+
+    /// Open floor with a mat over x in [0.75, 1.75] and a 0.1 m object at (3, 0.45).
+    fn map() -> PrimitiveMap {
+        PrimitiveMap::new(Point2::new(-5.0, -5.0), Point2::new(20.0, 5.0))
+            .with_mat(Polygon::rectangle(
+                Point2::new(0.75, -1.0),
+                Point2::new(1.75, 1.0),
+            ))
+            .with_circle(Point2::new(3.0, 0.45), 0.1, ObjectKind::UnseenObject)
+    }
+
+    fn header(dt: f32) -> TrajectoryHeader {
+        TrajectoryHeader::new(
+            LogKind::Robot,
+            "hand",
+            "hand-built",
+            ObstacleSet::Unseen,
+            1,
+            "test",
+        )
+        .with_dt(dt)
+        .with_start_pose(PoseRecord::new(0.0, 0.0, 0.0))
+    }
+
+    /// Eight records; the robot drives along y = 0 with x = 0.5 (k + 1).
+    /// Lap 0 = records 0..4 (completed at k = 3), lap 1 = records 4..8 (not completed).
+    /// A pedestrian stands at (2, 0.8). Pedestrian contact at k = 1, 3, 4;
+    /// static contact at k = 5, 7; a collision intervention at k = 5.
+    fn hand_log(dt: f32) -> RobotLog {
+        let records: Vec<StepRecord> = (0..8u64)
+            .map(|k| {
+                let mut r = rec(k, u32::from(k >= 4), k == 3);
+                r.time = (k + 1) as f32 * dt;
+                r.pose = PoseRecord::new(0.5 * (k + 1) as f32, 0.0, 0.0);
+                r.velocity = Action::new(0.5 / dt, 0.0);
+                r.pedestrians = vec![PedestrianRecord {
+                    id: 1,
+                    x: 2.0,
+                    y: 0.8,
+                    vx: 0.0,
+                    vy: 0.0,
+                }];
+                r.contacts.pedestrian = matches!(k, 1 | 3 | 4);
+                r.contacts.static_obstacle = matches!(k, 5 | 7);
+                r.intervention = (k == 5).then_some(InterventionTrigger::Collision);
+                r
+            })
+            .collect();
+        TrajectoryLog {
+            header: header(dt),
+            records,
+        }
+    }
+
+    #[test]
+    fn hand_built_trajectory_by_hand() {
+        let laps =
+            lap_metrics(&hand_log(1.0), &map(), 1.5, None, &MetricsConfig::default()).unwrap();
+        assert_eq!(laps.len(), 2);
+        let (a, b) = (&laps[0], &laps[1]);
+        // d_h at x = 0.5 .. 4: 1.70, 1.28, 0.943, 0.8 | 0.943, 1.28, 1.70, 2.15; < 1.0 at x = 1.5, 2 | 2.5.
+        assert_eq!((a.idv, b.idv), (2.0, 1.0));
+        assert_relative_eq!(a.min_ped_dist.unwrap(), 0.8);
+        assert_relative_eq!(
+            b.min_ped_dist.unwrap(),
+            (0.25f32 + 0.64).sqrt(),
+            epsilon = 1e-6
+        );
+        // Object surface within 0.4 m only at x = 3 (k = 5): 0.45 - 0.1 = 0.35 m.
+        assert_eq!((a.nco, b.nco), (0.0, 1.0));
+        // Mat covers x = 1 and 1.5.
+        assert_eq!((a.ufs, b.ufs), (2.0, 0.0));
+        // Pedestrian contact rising at k = 1 and k = 3; k = 4 continues the k = 3 contact.
+        assert_eq!((a.cp, b.cp), (2, 0));
+        assert_eq!((a.co, b.co), (0, 2));
+        assert_eq!((a.int, b.int), (0, 1));
+        // Driven 2 m per lap (the first from the start pose), l = 1.5 m: SPL = 1.5 / 2.
+        assert_relative_eq!(a.path_length, 2.0);
+        assert_relative_eq!(b.path_length, 2.0);
+        assert_relative_eq!(a.spl, 0.75);
+        // t = 4 s, t* = 1.5 / 0.5 = 3 s: STL = 0.75.
+        assert_eq!(a.lap_time, 4.0);
+        assert_relative_eq!(a.stl, 0.75);
+        // Lap 1 was not completed: S = 0.
+        assert!(a.completed && !b.completed);
+        assert_eq!((b.spl, b.stl), (0.0, 0.0));
+        // Constant velocity: zero jerk; lap 0 has samples from k = 2 only.
+        assert_eq!((a.jerk_linear, a.jerk_angular), (Some(0.0), Some(0.0)));
+        assert_eq!((a.ped_extra_path, a.ped_extra_time), (None, None));
+    }
+
+    #[test]
+    fn durations_scale_with_the_logged_dt() {
+        let laps = lap_metrics(
+            &hand_log(1.0 / 3.0),
+            &map(),
+            1.5,
+            None,
+            &MetricsConfig::default(),
+        )
+        .unwrap();
+        assert_relative_eq!(laps[0].idv, 2.0 / 3.0);
+        assert_relative_eq!(laps[0].lap_time, 4.0 / 3.0);
+        // t = 4/3 s < t* = 3 s: STL = 1 (never above 1).
+        assert_relative_eq!(laps[0].stl, 1.0);
+    }
+
+    #[test]
+    fn spl_is_one_when_driving_the_shortest_path() {
+        let laps =
+            lap_metrics(&hand_log(1.0), &map(), 2.0, None, &MetricsConfig::default()).unwrap();
+        assert_relative_eq!(laps[0].spl, 1.0);
+        // A shorter drive than l (cut corner through the grid margin) is capped at 1.
+        let laps =
+            lap_metrics(&hand_log(1.0), &map(), 3.0, None, &MetricsConfig::default()).unwrap();
+        assert_relative_eq!(laps[0].spl, 1.0);
+    }
+
+    #[test]
+    fn teleoperated_steps_can_be_excluded() {
+        let mut log = hand_log(1.0);
+        log.records[5].teleoperated = true;
+        let cfg = MetricsConfig {
+            include_teleoperated: false,
+            ..MetricsConfig::default()
+        };
+        let b = lap_metrics(&log, &map(), 1.5, None, &cfg).unwrap()[1];
+        assert_eq!((b.nco, b.co, b.int), (0.0, 1, 1));
+        assert_relative_eq!(b.lap_time, 4.0);
+        let b = lap_metrics(&log, &map(), 1.5, None, &MetricsConfig::default()).unwrap()[1];
+        assert_eq!((b.nco, b.co), (1.0, 2));
+    }
+
+    #[test]
+    fn jerk_of_a_stop_by_hand() {
+        // Lap 1 (records 4..8) brakes from 0.5 m/s to 0 at record 6 (dt = 1): second
+        // differences 0 (k = 4, 5), 0 - 2(0.5) + 0.5 = -0.5 (k = 6), 0 - 0 + 0.5 = 0.5 (k = 7);
+        // RMS = sqrt((0.25 + 0.25) / 4).
+        let mut log = hand_log(1.0);
+        for r in &mut log.records {
+            r.velocity = Action::new(if r.step >= 6 { 0.0 } else { 0.5 }, 0.0);
+        }
+        let laps = lap_metrics(&log, &map(), 1.5, None, &MetricsConfig::default()).unwrap();
+        assert_relative_eq!(
+            laps[1].jerk_linear.unwrap(),
+            (0.5f32 / 4.0).sqrt(),
+            epsilon = 1e-6
+        );
+        assert_eq!(laps[0].jerk_linear, Some(0.0));
+    }
+
+    #[test]
+    fn disturbance_columns_from_a_counterfactual() {
+        // Counterfactual: the pedestrian walks 1 m/s along y = 3; robot run: it waits
+        // at the start for the first two steps (dt = 1), i.e. 2 s of delay in lap 0.
+        let mut log = hand_log(1.0);
+        for r in &mut log.records {
+            let x = (r.step as f32 - 2.0).max(0.0);
+            r.pedestrians = vec![PedestrianRecord {
+                id: 1,
+                x,
+                y: 3.0,
+                vx: 1.0,
+                vy: 0.0,
+            }];
+        }
+        let frames = (0..8u64)
+            .map(|k| PedestrianFrame {
+                step: k,
+                time: (k + 1) as f32,
+                pedestrians: vec![PedestrianRecord {
+                    id: 1,
+                    x: k as f32,
+                    y: 3.0,
+                    vx: 1.0,
+                    vy: 0.0,
+                }],
+            })
+            .collect();
+        let cf = TrajectoryLog {
+            header: log.header.counterfactual(),
+            records: frames,
+        };
+        let laps = lap_metrics(&log, &map(), 1.5, Some(&cf), &MetricsConfig::default()).unwrap();
+        assert_relative_eq!(laps[0].ped_extra_time.unwrap(), 2.0, epsilon = 1e-5);
+        assert_relative_eq!(laps[1].ped_extra_time.unwrap(), 0.0, epsilon = 1e-5);
+        assert_relative_eq!(laps[0].ped_extra_path.unwrap(), 0.0, epsilon = 1e-5);
+
+        let mut other = cf.clone();
+        other.header.seed = 99;
+        let err =
+            lap_metrics(&log, &map(), 1.5, Some(&other), &MetricsConfig::default()).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                MetricsError::CounterfactualMismatch { field: "seed", .. }
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn bad_inputs_are_named() {
+        let err =
+            lap_metrics(&hand_log(1.0), &map(), 0.0, None, &MetricsConfig::default()).unwrap_err();
+        assert!(matches!(err, MetricsError::InvalidShortestLength(_)));
+        let cfg = MetricsConfig {
+            reference_speed: -1.0,
+            ..MetricsConfig::default()
+        };
+        let err = lap_metrics(&hand_log(1.0), &map(), 1.0, None, &cfg).unwrap_err();
+        assert!(matches!(
+            err,
+            MetricsError::InvalidConfig {
+                field: "reference_speed",
+                ..
+            }
+        ));
+        let mut log = hand_log(1.0);
+        log.records[3].lap_completed = false;
+        let err = lap_metrics(&log, &map(), 1.0, None, &MetricsConfig::default()).unwrap_err();
+        assert!(err.to_string().contains("step 4"), "{err}");
+    }
+
+    #[test]
+    fn metrics_stay_finite_on_a_long_random_walk() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut log = hand_log(1.0 / 3.0);
+        let template = log.records[0].clone();
+        log.records.clear();
+        let (mut x, mut y) = (0.0f32, 0.0f32);
+        for k in 0..900u64 {
+            x += rng.random_range(-0.2..0.2);
+            y += rng.random_range(-0.2..0.2);
+            let mut r = template.clone();
+            r.step = k;
+            r.time = (k + 1) as f32 / 3.0;
+            r.lap = (k / 300) as u32;
+            r.lap_completed = k % 300 == 299;
+            r.pose = PoseRecord::new(x, y, 0.0);
+            r.velocity = Action::new(rng.random_range(0.0..0.5), rng.random_range(-1.0..1.0));
+            r.contacts.pedestrian = rng.random_bool(0.1);
+            r.contacts.static_obstacle = rng.random_bool(0.1);
+            log.records.push(r);
+        }
+        let laps = lap_metrics(&log, &map(), 10.0, None, &MetricsConfig::default()).unwrap();
+        assert_eq!(laps.len(), 3);
+        for m in &laps {
+            assert!(m.values().iter().flatten().all(|v| v.is_finite()));
+            assert!((0.0..=1.0).contains(&m.spl) && (0.0..=1.0).contains(&m.stl));
+            assert!(m.idv <= m.lap_time && m.nco <= m.lap_time && m.ufs <= m.lap_time);
+        }
+    }
+}
