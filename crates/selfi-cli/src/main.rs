@@ -1,1 +1,34 @@
-fn main() {}
+//! `selfi`: the command line of SELFI-rs. Thin: it parses arguments into
+//! typed configs, then calls the libraries.
+
+mod cli;
+mod commands;
+mod config_file;
+mod progress;
+
+use clap::Parser;
+
+fn main() {
+    let cli = cli::Cli::parse();
+    let filter = cli
+        .log
+        .clone()
+        .or_else(|| std::env::var("RUST_LOG").ok())
+        .unwrap_or_else(|| "info".to_string());
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::new(filter))
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+    let result = match cli.command {
+        cli::Command::Demo(a) => commands::demo::run(a),
+        cli::Command::Eval(a) => commands::eval::run(a),
+        cli::Command::Score(a) => commands::score::run(a),
+        cli::Command::Render(a) => commands::render::run(a),
+        cli::Command::BenchSim(a) => commands::bench_sim::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -8,21 +8,28 @@
 //! run that writes a `selfi-trajectory` log can be scored.
 
 pub mod atomic;
+pub mod episode;
+pub mod evaluation;
+pub mod harness_error;
 pub mod figures;
 pub mod geometry;
 pub mod intervention;
 pub mod jerk;
 pub mod laps;
+pub mod map_recording;
 pub mod metrics;
 pub mod occupancy_grid;
 pub mod paper_table;
 pub mod pedestrian_disturbance;
 pub mod primitive_map;
 pub mod report;
+pub mod route_progress;
 pub mod shortest_path;
 pub mod static_map;
 pub mod summary;
+pub mod teleoperator;
 pub mod trajectory_log;
+pub mod world_map;
 
 pub use atomic::{AtomicFile, AtomicWriteError, atomic_write};
 pub use laps::{LapSpan, LapSplitError, split_laps};
@@ -45,3 +52,6 @@ pub use trajectory_log::{
     CounterfactualLog, PedestrianFrame, RobotLog, StepRecord, TrajectoryHeader, TrajectoryLogError,
     TrajectoryWriter, read_trajectory,
 };
+pub use episode::{EpisodeConfig, EpisodeObserver, EpisodeOutcome, run_episode};
+pub use evaluation::{EvalConfig, EvalProgress, EvalReport, ScoredRun, run_evaluation, score_run};
+pub use harness_error::HarnessError;

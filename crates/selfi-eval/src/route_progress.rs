@@ -119,6 +119,11 @@ impl ProgressTracker {
         (self.cumulative / self.route.length()).floor().max(0.0) as usize
     }
 
+    /// Set the cumulative progress (m), e.g. after the robot was carried.
+    pub fn jump_to(&mut self, cumulative: f32) {
+        self.cumulative = cumulative;
+    }
+
     /// Update with the robot position; returns `(cumulative progress, distance to route)`.
     ///
     /// The projection is the closest point of the route whose arc length lies

@@ -108,20 +108,14 @@ impl PathFollower {
     }
 
     /// The command that follows the path from the ground-truth state; `None`
-    /// once within `handback_distance` of the goal.
+    /// once within `handback_distance` of the goal on the last segment.
     pub fn act(&mut self, gt: &GroundTruth) -> Option<Action> {
         let p: Point2<f32> = gt.robot_pose.translation.vector.into();
-        if (self.goal() - p).norm() < self.config.handback_distance {
+        self.advance(p);
+        // The goal counts only on the last segment: a closed loop starts at its goal.
+        let last = self.path.len() < 2 || self.segment + 2 >= self.path.len();
+        if last && (self.goal() - p).norm() < self.config.handback_distance {
             return None;
-        }
-        // Advance the segment index to the closest segment ahead.
-        while self.segment + 1 < self.path.len() - 1 {
-            let a = self.path[self.segment + 1];
-            if (a - p).norm() < self.config.lookahead {
-                self.segment += 1;
-            } else {
-                break;
-            }
         }
         let target = self.lookahead_point(p);
         let heading = pose_theta(&gt.robot_pose);
@@ -142,13 +136,13 @@ impl PathFollower {
         };
         // Slow down close to the goal, but stay above the dead zone.
         let to_goal = (self.goal() - p).norm();
-        if v > 0.0 {
+        if v > 0.0 && last {
             v = v.min((0.5 * to_goal).max(0.1));
         }
         // Wait for pedestrians in the way.
         let forward = Vector2::new(heading.cos(), heading.sin());
         let blocked = gt.pedestrians.iter().any(|ped| {
-            let rel = ped.position - p;
+            let rel = ped.position - p.coords;
             rel.norm() < self.config.pedestrian_wait_distance + 0.55 && rel.dot(&forward) > 0.0
         });
         if blocked {
@@ -157,15 +151,53 @@ impl PathFollower {
         Some(bounds.clamp(Action::new(v, omega)))
     }
 
-    fn lookahead_point(&self, p: Point2<f32>) -> Point2<f32> {
-        // Walk from the current segment until `lookahead` metres from p.
-        for i in self.segment..self.path.len() {
-            if (self.path[i] - p).norm() >= self.config.lookahead {
-                return self.path[i];
+    /// Index of the path segment being followed.
+    pub fn segment(&self) -> usize {
+        self.segment
+    }
+
+    /// Move to the next segment while it is at least as close as the current one.
+    fn advance(&mut self, p: Point2<f32>) {
+        while self.segment + 2 < self.path.len() {
+            let here = segment_projection(self.path[self.segment], self.path[self.segment + 1], p);
+            let next = segment_projection(self.path[self.segment + 1], self.path[self.segment + 2], p);
+            if (next - p).norm() <= (here - p).norm() {
+                self.segment += 1;
+            } else {
+                break;
             }
+        }
+    }
+
+    /// The point `lookahead` metres along the path past the robot's
+    /// projection on the current segment.
+    fn lookahead_point(&self, p: Point2<f32>) -> Point2<f32> {
+        if self.path.len() < 2 {
+            return self.goal();
+        }
+        let mut from = segment_projection(self.path[self.segment], self.path[self.segment + 1], p);
+        let mut left = self.config.lookahead;
+        for i in self.segment + 1..self.path.len() {
+            let to = self.path[i];
+            let len = (to - from).norm();
+            if len >= left {
+                return from + (to - from) * (left / len);
+            }
+            left -= len;
+            from = to;
         }
         self.goal()
     }
+}
+
+/// Closest point to `p` on the segment `a b`.
+fn segment_projection(a: Point2<f32>, b: Point2<f32>, p: Point2<f32>) -> Point2<f32> {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    if len2 <= f32::EPSILON {
+        return a;
+    }
+    a + ab * ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
 }
 
 /// The scripted teleoperator.

@@ -33,15 +33,8 @@ impl std::fmt::Display for LogKind {
     }
 }
 
-/// Which set of small obstacles was placed in the scene.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ObstacleSet {
-    /// The training set of shapes and colours.
-    Train,
-    /// The disjoint evaluation set (paper: "unseen small obstacles").
-    Unseen,
-}
+/// Which set of small obstacles was placed in the scene (the simulator's type).
+pub use selfi_sim::scenario::ObstacleSet;
 
 /// Header of a trajectory log (see the module documentation of
 /// [`crate::trajectory_log`] for the schema).

@@ -1,0 +1,125 @@
+//! Command-line arguments (parsed into typed configs before anything runs).
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+/// SELFI-rs: self-improving social navigation (SACSoN + online model-free RL).
+#[derive(Debug, Parser)]
+#[command(name = "selfi", version, about, long_about = None)]
+pub struct Cli {
+    /// Log filter, e.g. `info`, `debug`, `selfi_eval=debug` (default: `info`, or RUST_LOG).
+    #[arg(long, global = true)]
+    pub log: Option<String>,
+    /// The command to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The main job on the embedded simulator: one lap of the sampling planner on env1.
+    Demo(DemoArgs),
+    /// Evaluation laps of a controller in a scenario, with interventions and metrics.
+    Eval(EvalArgs),
+    /// Recompute the metrics of a run from its trajectory log alone.
+    Score(ScoreArgs),
+    /// Write the map (SVG, PNG) and camera frames (PNG) of a scenario.
+    Render(RenderArgs),
+    /// Simulator control steps per second with rendering (H = 64 and 128, 20 pedestrians).
+    BenchSim(BenchSimArgs),
+}
+
+/// Arguments shared by commands that run a scenario.
+#[derive(Debug, Args, Clone)]
+pub struct RunArgs {
+    /// Built-in scenario (`env1`, `env2`, `env3`) or a path to a TOML/JSON file.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Episode seed (pedestrians, sensor noise, object placement jitter).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// TOML file with a full or partial configuration; flags override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Small-obstacle set: `train`, `unseen` (evaluation default) or `none`.
+    #[arg(long)]
+    pub obstacles: Option<String>,
+    /// Camera preset: `tiny` (H = 16), `cpu` (H = 64, default) or `paper` (H = 128).
+    #[arg(long)]
+    pub preset: Option<String>,
+}
+
+/// `selfi demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output directory (default: `runs/demo`).
+    #[arg(long, default_value = "runs/demo")]
+    pub out: PathBuf,
+    /// Episode seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Overwrite an existing output directory.
+    #[arg(long, default_value_t = true)]
+    pub force: bool,
+}
+
+/// `selfi eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Controller: `sampling` (the paper's sampling-based motion planner, `*`).
+    #[arg(long)]
+    pub controller: Option<String>,
+    /// Number of evaluation laps.
+    #[arg(long)]
+    pub laps: Option<usize>,
+    /// Output run directory (must not exist unless --force).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Replace an existing run directory.
+    #[arg(long)]
+    pub force: bool,
+    /// Skip the counterfactual run without the robot (no pedestrian-disturbance metric).
+    #[arg(long)]
+    pub no_counterfactual: bool,
+}
+
+/// `selfi score`.
+#[derive(Debug, Args)]
+pub struct ScoreArgs {
+    /// Run directory written by `selfi eval` (or its trajectory.jsonl).
+    pub run: PathBuf,
+}
+
+/// `selfi render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `selfi bench-sim`.
+#[derive(Debug, Args)]
+pub struct BenchSimArgs {
+    /// Scenario to step (default: env1).
+    #[arg(long, default_value = "env1")]
+    pub scenario: String,
+    /// Control steps per measurement.
+    #[arg(long, default_value_t = 3000)]
+    pub steps: usize,
+    /// Number of pedestrians (added to the scenario's if it has fewer).
+    #[arg(long, default_value_t = 20)]
+    pub pedestrians: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write the report as JSON here as well.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}

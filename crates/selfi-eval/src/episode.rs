@@ -1,0 +1,304 @@
+//! One episode of laps with interventions (SPEC S2.7, S10.3): the loop that
+//! every evaluation (and, later, online training) runs.
+//!
+//! Each control step: the navigation stack turns the observation into a
+//! [`ControlInput`]; the controller (or, during an intervention, the scripted
+//! teleoperator) picks the command; the robot executes it; ground truth
+//! updates route progress, laps and the intervention monitor; the step is
+//! logged. The last autonomous step before an intervention is *truncated*
+//! (no bootstrap across the teleoperation gap), never terminated; the task is
+//! continuing, so no step is ever terminated here.
+
+use nalgebra::Point2;
+use selfi_core::{Action, GroundTruth, Observation, Robot, pose_theta};
+use selfi_nav::{ControlInput, Controller, NavigationStack};
+use selfi_sim::simulator::Simulator;
+use serde::{Deserialize, Serialize};
+
+use crate::harness_error::HarnessError;
+use crate::intervention::{InterventionConfig, InterventionMonitor, InterventionTrigger};
+use crate::occupancy_grid::OccupancyGrid;
+use crate::route_progress::{ProgressTracker, RoutePolyline};
+use crate::teleoperator::{ScriptedTeleoperator, TeleopConfig};
+use crate::trajectory_log::StepFlags;
+use crate::{StepRecord, TrajectoryWriter};
+
+/// How an episode runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EpisodeConfig {
+    /// Laps to drive (default: `5`, the paper's evaluation laps).
+    pub laps: usize,
+    /// Robot-time limit (default: `7200.0` s, the paper's 2 hours).
+    pub max_time: f32,
+    /// Intervention triggers.
+    pub intervention: InterventionConfig,
+    /// The scripted teleoperator.
+    pub teleop: TeleopConfig,
+    /// Clearance of the teleoperator's planning grid (default: `0.4` m).
+    pub teleop_clearance: f32,
+    /// Window of the ground-truth route-progress search (default: `3.0` m).
+    pub progress_window: f32,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        Self {
+            laps: 5,
+            max_time: 7200.0,
+            intervention: InterventionConfig::default(),
+            teleop: TeleopConfig::default(),
+            teleop_clearance: 0.4,
+            progress_window: 3.0,
+        }
+    }
+}
+
+impl EpisodeConfig {
+    /// Check every field; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), HarnessError> {
+        if self.laps == 0 {
+            return Err(HarnessError::Config("episode.laps: must be at least 1".into()));
+        }
+        if !(self.max_time > 0.0 && self.max_time.is_finite()) {
+            return Err(HarnessError::Config(format!(
+                "episode.max_time: must be > 0 s (got {})",
+                self.max_time
+            )));
+        }
+        if !(self.teleop_clearance >= 0.3 && self.teleop_clearance <= 1.0) {
+            return Err(HarnessError::Config(format!(
+                "episode.teleop_clearance: must be in [0.3, 1.0] m (got {})",
+                self.teleop_clearance
+            )));
+        }
+        if !(self.progress_window > 0.0) {
+            return Err(HarnessError::Config(format!(
+                "episode.progress_window: must be > 0 m (got {})",
+                self.progress_window
+            )));
+        }
+        self.intervention.validate().map_err(HarnessError::Config)?;
+        self.teleop.validate().map_err(HarnessError::Config)
+    }
+}
+
+/// What one control step was, handed to an [`EpisodeObserver`].
+#[derive(Debug)]
+pub struct StepContext<'a> {
+    /// Step index.
+    pub step: u64,
+    /// What the controller saw before acting.
+    pub input: &'a ControlInput,
+    /// The command executed.
+    pub action: Action,
+    /// Observation after the step.
+    pub observation: &'a Observation,
+    /// Ground truth after the step.
+    pub ground_truth: &'a GroundTruth,
+    /// Flags of the step (teleoperated, intervention, truncated, ...).
+    pub flags: StepFlags,
+}
+
+/// Watches the steps of an episode (e.g. to store transitions for learning).
+pub trait EpisodeObserver {
+    /// Called after every control step.
+    fn on_step(&mut self, step: &StepContext<'_>);
+}
+
+/// An observer that does nothing.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NoObserver;
+
+impl EpisodeObserver for NoObserver {
+    fn on_step(&mut self, _step: &StepContext<'_>) {}
+}
+
+/// Progress report during an episode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeProgress {
+    /// Completed laps.
+    pub laps: usize,
+    /// Fraction of the current lap driven (0..1).
+    pub lap_fraction: f32,
+    /// Robot time (s).
+    pub time: f32,
+    /// Interventions so far.
+    pub interventions: usize,
+}
+
+/// What an episode did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeOutcome {
+    /// Control steps executed.
+    pub steps: u64,
+    /// Completed laps.
+    pub laps: usize,
+    /// Robot time (s).
+    pub time: f32,
+    /// Intervention triggers, in order, with the step they fired at.
+    pub interventions: Vec<(u64, InterventionTrigger)>,
+    /// Interventions completed by placing the robot by hand because the
+    /// teleoperator found no path or timed out.
+    pub carried: usize,
+    /// Whether the episode stopped at `max_time` before its laps were done.
+    pub timed_out: bool,
+}
+
+/// Run one episode: the robot must have been reset already (`obs` is its
+/// first observation) and `nav` reset for the episode.
+#[allow(clippy::too_many_arguments)]
+pub fn run_episode(
+    sim: &mut Simulator,
+    first_observation: Observation,
+    nav: &mut NavigationStack,
+    controller: &mut dyn Controller,
+    config: &EpisodeConfig,
+    log: &mut TrajectoryWriter<StepRecord>,
+    observer: &mut dyn EpisodeObserver,
+    progress: &mut dyn FnMut(EpisodeProgress),
+) -> Result<EpisodeOutcome, HarnessError> {
+    config.validate()?;
+    let route = RoutePolyline::new(sim.world().route.clone());
+    let lap_length = route.length();
+    let grid = OccupancyGrid::from_map(sim.world(), 0.1, config.teleop_clearance);
+    let mut teleop = ScriptedTeleoperator::new(config.teleop, grid, route.clone());
+    let mut tracker = ProgressTracker::new(route, config.progress_window);
+    let mut monitor = InterventionMonitor::new(config.intervention);
+    controller.reset();
+
+    let mut obs = first_observation;
+    let mut previous_action = Action::STOP;
+    let mut outcome = EpisodeOutcome {
+        steps: 0,
+        laps: 0,
+        time: 0.0,
+        interventions: Vec::new(),
+        carried: 0,
+        timed_out: false,
+    };
+    let mut pending: Option<StepRecord> = None;
+    loop {
+        let gt_before = sim.truth().clone();
+        let input = nav.update(&obs, previous_action, Some(&gt_before));
+        let teleoperated = teleop.is_active();
+        let action = if teleoperated {
+            match teleop.act(&gt_before) {
+                Some(a) => a,
+                None => {
+                    hand_back(sim, &mut teleop, &mut tracker, &mut outcome)?;
+                    monitor.restart();
+                    controller.act(&input)
+                }
+            }
+        } else {
+            controller.act(&input)
+        };
+        let teleoperated = teleoperated && teleop.is_active();
+        obs = sim.step(action)?;
+        let gt = sim.truth().clone();
+        let position: Point2<f32> = gt.robot_pose.translation.vector.into();
+        let laps_before = tracker.laps();
+        let (cumulative, off_route) = tracker.update(position);
+        let lap_completed = tracker.laps() > laps_before;
+        let trigger = if teleoperated {
+            None
+        } else {
+            monitor.check(gt.time, obs.events.collision, cumulative, off_route)
+        };
+        if let Some(t) = trigger {
+            outcome.interventions.push((outcome.steps, t));
+            if !teleop.engage(&gt, cumulative) {
+                carry(sim, &mut teleop, &mut tracker, &mut outcome)?;
+            }
+        }
+        let done_laps = tracker.laps() >= config.laps;
+        let timed_out = gt.time >= config.max_time;
+        let flags = StepFlags {
+            lap_completed,
+            teleoperated,
+            intervention: trigger,
+            terminated: false,
+            truncated: trigger.is_some() || done_laps || timed_out,
+        };
+        if let Some(prev) = pending.take() {
+            log.write(&prev)?;
+        }
+        pending = Some(StepRecord::from_ground_truth(
+            outcome.steps,
+            laps_before as u32,
+            &gt,
+            action,
+            obs.events,
+            flags,
+        ));
+        observer.on_step(&StepContext {
+            step: outcome.steps,
+            input: &input,
+            action,
+            observation: &obs,
+            ground_truth: &gt,
+            flags,
+        });
+        outcome.steps += 1;
+        previous_action = action;
+        progress(EpisodeProgress {
+            laps: tracker.laps(),
+            lap_fraction: (cumulative / lap_length).fract().max(0.0),
+            time: gt.time,
+            interventions: outcome.interventions.len(),
+        });
+        if done_laps || timed_out {
+            outcome.timed_out = timed_out && !done_laps;
+            break;
+        }
+    }
+    if let Some(prev) = pending.take() {
+        log.write(&prev)?;
+    }
+    outcome.laps = tracker.laps();
+    outcome.time = sim.time();
+    Ok(outcome)
+}
+
+/// The teleoperator stopped driving: if it timed out before the rejoin
+/// point, place the robot there by hand (counted as carried).
+fn hand_back(
+    sim: &mut Simulator,
+    teleop: &mut ScriptedTeleoperator,
+    tracker: &mut ProgressTracker,
+    outcome: &mut EpisodeOutcome,
+) -> Result<(), HarnessError> {
+    if !teleop.reached(sim.truth()) {
+        carry(sim, teleop, tracker, outcome)?;
+    }
+    Ok(())
+}
+
+/// Place the robot on the route at the teleoperator's rejoin point, facing
+/// along the route, trying points further ahead until one is free.
+fn carry(
+    sim: &mut Simulator,
+    teleop: &mut ScriptedTeleoperator,
+    tracker: &mut ProgressTracker,
+    outcome: &mut EpisodeOutcome,
+) -> Result<(), HarnessError> {
+    let route = tracker.route().clone();
+    let mut s = teleop.rejoin_progress().max(tracker.cumulative());
+    for _ in 0..400 {
+        let p = route.point_at(s);
+        let q = route.point_at(s + 0.3);
+        let heading = (q.y - p.y).atan2(q.x - p.x);
+        let pose = selfi_core::pose_from_xyt(p.x, p.y, heading);
+        if sim.set_robot_pose(pose).is_ok() {
+            outcome.carried += 1;
+            tracker.jump_to(s);
+            debug_assert!(pose_theta(&pose).is_finite());
+            return Ok(());
+        }
+        s += 0.25;
+    }
+    Err(HarnessError::Config(
+        "no free pose on the route to carry the robot to".into(),
+    ))
+}
