@@ -7,10 +7,8 @@ use selfi_eval::EvalProgress;
 pub fn eval_bar(laps: usize) -> ProgressBar {
     let bar = ProgressBar::new((laps * 100) as u64);
     bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:30} {msg}",
-        )
-        .expect("valid template"),
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {msg}")
+            .expect("valid template"),
     );
     bar.set_message("recording the topological map");
     bar
@@ -30,9 +28,9 @@ pub fn on_eval_progress(bar: &ProgressBar, p: EvalProgress) {
                 e.interventions
             ));
         }
-        EvalProgress::Counterfactual(s, n) => {
-            bar.set_message(format!("counterfactual crowd without the robot: step {s}/{n}"))
-        }
+        EvalProgress::Counterfactual(s, n) => bar.set_message(format!(
+            "counterfactual crowd without the robot: step {s}/{n}"
+        )),
         EvalProgress::Scoring => bar.set_message("scoring"),
     }
 }

@@ -58,7 +58,9 @@ impl EpisodeConfig {
     /// Check every field; the error names the first offending one.
     pub fn validate(&self) -> Result<(), HarnessError> {
         if self.laps == 0 {
-            return Err(HarnessError::Config("episode.laps: must be at least 1".into()));
+            return Err(HarnessError::Config(
+                "episode.laps: must be at least 1".into(),
+            ));
         }
         if !(self.max_time > 0.0 && self.max_time.is_finite()) {
             return Err(HarnessError::Config(format!(
@@ -178,6 +180,9 @@ pub fn run_episode(
         timed_out: false,
     };
     let mut pending: Option<StepRecord> = None;
+    // Lap index of the records being written; advances after a record that
+    // completes a lap (driving, or being carried, past the start).
+    let mut current_lap = 0usize;
     loop {
         let gt_before = sim.truth().clone();
         let input = nav.update(&obs, previous_action, Some(&gt_before));
@@ -198,9 +203,7 @@ pub fn run_episode(
         obs = sim.step(action)?;
         let gt = sim.truth().clone();
         let position: Point2<f32> = gt.robot_pose.translation.vector.into();
-        let laps_before = tracker.laps();
         let (cumulative, off_route) = tracker.update(position);
-        let lap_completed = tracker.laps() > laps_before;
         let trigger = if teleoperated {
             None
         } else {
@@ -212,6 +215,7 @@ pub fn run_episode(
                 carry(sim, &mut teleop, &mut tracker, &mut outcome)?;
             }
         }
+        let lap_completed = tracker.laps() > current_lap;
         let done_laps = tracker.laps() >= config.laps;
         let timed_out = gt.time >= config.max_time;
         let flags = StepFlags {
@@ -226,7 +230,7 @@ pub fn run_episode(
         }
         pending = Some(StepRecord::from_ground_truth(
             outcome.steps,
-            laps_before as u32,
+            current_lap as u32,
             &gt,
             action,
             obs.events,
@@ -242,6 +246,7 @@ pub fn run_episode(
         });
         outcome.steps += 1;
         previous_action = action;
+        current_lap = tracker.laps();
         progress(EpisodeProgress {
             laps: tracker.laps(),
             lap_fraction: (cumulative / lap_length).fract().max(0.0),

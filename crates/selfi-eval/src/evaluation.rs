@@ -200,7 +200,8 @@ pub fn run_evaluation(
     )
     .with_start_pose(PoseRecord::from(&sim.truth().robot_pose))
     .with_route(sim.world().route.clone());
-    let mut writer = TrajectoryWriter::<StepRecord>::create(out_dir.join(files::TRAJECTORY), &header)?;
+    let mut writer =
+        TrajectoryWriter::<StepRecord>::create(out_dir.join(files::TRAJECTORY), &header)?;
     let outcome = run_episode(
         &mut sim,
         first,
@@ -296,7 +297,8 @@ pub fn write_run_reports(run_dir: &Path, scored: &ScoredRun) -> Result<(), Harne
     write_laps_csv(run_dir.join(files::LAPS), &scored.laps)?;
     write_summary_json(run_dir.join(files::SUMMARY), &scored.summary)?;
     let log: RobotLog = read_trajectory(run_dir.join(files::TRAJECTORY))?;
-    let scenario = Scenario::from_toml_str(&scored.header.scenario_source, &scored.header.scenario)?;
+    let scenario =
+        Scenario::from_toml_str(&scored.header.scenario_source, &scored.header.scenario)?;
     let world = StaticWorld::build(&scenario, scored.header.obstacle_set, scored.header.seed);
     let drawing = map_drawing(&scenario, &world);
     let fig = TrajectoryFigureConfig {
@@ -309,6 +311,12 @@ pub fn write_run_reports(run_dir: &Path, scored: &ScoredRun) -> Result<(), Harne
         )),
         ..TrajectoryFigureConfig::default()
     };
-    render_trajectory_svg(run_dir.join(files::MAP_SVG), &drawing, &log.header, &log.records, &fig)?;
+    render_trajectory_svg(
+        run_dir.join(files::MAP_SVG),
+        &drawing,
+        &log.header,
+        &log.records,
+        &fig,
+    )?;
     Ok(())
 }

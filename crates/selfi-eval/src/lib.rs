@@ -10,9 +10,9 @@
 pub mod atomic;
 pub mod episode;
 pub mod evaluation;
-pub mod harness_error;
 pub mod figures;
 pub mod geometry;
+pub mod harness_error;
 pub mod intervention;
 pub mod jerk;
 pub mod laps;
@@ -32,6 +32,9 @@ pub mod trajectory_log;
 pub mod world_map;
 
 pub use atomic::{AtomicFile, AtomicWriteError, atomic_write};
+pub use episode::{EpisodeConfig, EpisodeObserver, EpisodeOutcome, run_episode};
+pub use evaluation::{EvalConfig, EvalProgress, EvalReport, ScoredRun, run_evaluation, score_run};
+pub use harness_error::HarnessError;
 pub use laps::{LapSpan, LapSplitError, split_laps};
 pub use metrics::{LapMetrics, MetricsConfig, MetricsError, lap_metrics};
 pub use occupancy_grid::OccupancyGrid;
@@ -52,6 +55,3 @@ pub use trajectory_log::{
     CounterfactualLog, PedestrianFrame, RobotLog, StepRecord, TrajectoryHeader, TrajectoryLogError,
     TrajectoryWriter, read_trajectory,
 };
-pub use episode::{EpisodeConfig, EpisodeObserver, EpisodeOutcome, run_episode};
-pub use evaluation::{EvalConfig, EvalProgress, EvalReport, ScoredRun, run_evaluation, score_run};
-pub use harness_error::HarnessError;

@@ -41,7 +41,8 @@ pub struct MetricsConfig {
     pub near_collision_margin: f32,
     /// Reference speed of STL's `t* = l / v` (default: `0.5` m/s).
     pub reference_speed: f32,
-    /// Count teleoperated records in IDV, NCO, UFS, CP and CO (default: `true`).
+    /// Count teleoperated records in IDV, NCO, UFS, CP and CO (default:
+    /// `false`: those metrics measure the policy, not the scripted recovery).
     pub include_teleoperated: bool,
     /// Pedestrian-disturbance settings.
     pub disturbance: DisturbanceConfig,
@@ -53,7 +54,7 @@ impl Default for MetricsConfig {
             intimate_margin: 0.5,
             near_collision_margin: 0.1,
             reference_speed: selfi_core::constants::REFERENCE_SPEED,
-            include_teleoperated: true,
+            include_teleoperated: false,
             disturbance: DisturbanceConfig::default(),
         }
     }

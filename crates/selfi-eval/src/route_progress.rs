@@ -42,15 +42,16 @@ impl RoutePolyline {
     /// Point at arc length `s` (wrapped into one lap).
     pub fn point_at(&self, s: f32) -> Point2<f32> {
         let s = s.rem_euclid(self.length());
-        let i = match self
-            .cumulative
-            .binary_search_by(|c| c.total_cmp(&s))
-        {
+        let i = match self.cumulative.binary_search_by(|c| c.total_cmp(&s)) {
             Ok(i) => i.min(self.points.len() - 2),
             Err(i) => i.saturating_sub(1).min(self.points.len() - 2),
         };
         let seg = self.cumulative[i + 1] - self.cumulative[i];
-        let t = if seg > 0.0 { (s - self.cumulative[i]) / seg } else { 0.0 };
+        let t = if seg > 0.0 {
+            (s - self.cumulative[i]) / seg
+        } else {
+            0.0
+        };
         self.points[i] + (self.points[i + 1] - self.points[i]) * t
     }
 

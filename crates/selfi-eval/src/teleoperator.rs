@@ -10,8 +10,8 @@
 //! stands in its way. A real robot replaces this with a human operator.
 
 use nalgebra::{Point2, Vector2};
-use selfi_core::{Action, ActionBounds, GroundTruth, pose_theta};
 use selfi_core::pose::wrap_angle;
+use selfi_core::{Action, ActionBounds, GroundTruth, pose_theta};
 use serde::{Deserialize, Serialize};
 
 use crate::occupancy_grid::OccupancyGrid;
@@ -90,6 +90,10 @@ pub struct PathFollower {
     /// Index of the path segment being followed.
     segment: usize,
     config: TeleopConfig,
+    /// The first path point is an escape point out of an obstacle's
+    /// clearance: head straight for it (turning in place first) before
+    /// following the path.
+    escape_first: bool,
 }
 
 impl PathFollower {
@@ -99,6 +103,17 @@ impl PathFollower {
             path,
             segment: 0,
             config,
+            escape_first: false,
+        }
+    }
+
+    /// Follow `path` whose second point is an escape point: the robot first
+    /// drives straight to it (e.g. away from the obstacle it touches).
+    pub fn with_escape(path: Vec<Point2<f32>>, config: TeleopConfig) -> Self {
+        let escape_first = path.len() > 2;
+        Self {
+            escape_first,
+            ..Self::new(path, config)
         }
     }
 
@@ -111,6 +126,13 @@ impl PathFollower {
     /// once within `handback_distance` of the goal on the last segment.
     pub fn act(&mut self, gt: &GroundTruth) -> Option<Action> {
         let p: Point2<f32> = gt.robot_pose.translation.vector.into();
+        if self.escape_first && (self.path[1] - p).norm() < 0.05 {
+            self.escape_first = false;
+            self.segment = 1;
+        }
+        if self.escape_first {
+            return Some(self.escape(gt, p));
+        }
         self.advance(p);
         // The goal counts only on the last segment: a closed loop starts at its goal.
         let last = self.path.len() < 2 || self.segment + 2 >= self.path.len();
@@ -151,6 +173,25 @@ impl PathFollower {
         Some(bounds.clamp(Action::new(v, omega)))
     }
 
+    /// Turn in place towards the escape point, then drive straight to it.
+    fn escape(&self, gt: &GroundTruth, p: Point2<f32>) -> Action {
+        let d = self.path[1] - p;
+        let err = wrap_angle(d.y.atan2(d.x) - pose_theta(&gt.robot_pose));
+        let omega = (self.config.heading_gain * err).clamp(-1.0, 1.0);
+        if err.abs() > 0.15 {
+            Action::new(
+                0.0,
+                if omega.abs() < 0.15 {
+                    0.15f32.copysign(err)
+                } else {
+                    omega
+                },
+            )
+        } else {
+            Action::new(0.1, omega)
+        }
+    }
+
     /// Index of the path segment being followed.
     pub fn segment(&self) -> usize {
         self.segment
@@ -160,7 +201,8 @@ impl PathFollower {
     fn advance(&mut self, p: Point2<f32>) {
         while self.segment + 2 < self.path.len() {
             let here = segment_projection(self.path[self.segment], self.path[self.segment + 1], p);
-            let next = segment_projection(self.path[self.segment + 1], self.path[self.segment + 2], p);
+            let next =
+                segment_projection(self.path[self.segment + 1], self.path[self.segment + 2], p);
             if (next - p).norm() <= (here - p).norm() {
                 self.segment += 1;
             } else {
@@ -253,10 +295,13 @@ impl ScriptedTeleoperator {
         let start = self.nearest_free(p);
         match plan_path(&self.grid, start, target) {
             Some(mut path) => {
-                if (path[0] - p).norm() > 1e-3 {
+                let escape = (path[0] - p).norm() > 1e-3;
+                if escape {
                     path.insert(0, p);
+                    self.follower = Some(PathFollower::with_escape(path, self.config));
+                } else {
+                    self.follower = Some(PathFollower::new(path, self.config));
                 }
-                self.follower = Some(PathFollower::new(path, self.config));
                 true
             }
             None => {
@@ -286,7 +331,8 @@ impl ScriptedTeleoperator {
     /// Whether the last hand-back reached the rejoin point (vs. a time-out).
     pub fn reached(&self, gt: &GroundTruth) -> bool {
         let p: Point2<f32> = gt.robot_pose.translation.vector.into();
-        (self.route.point_at(self.rejoin_progress) - p).norm() < self.config.handback_distance + 0.05
+        (self.route.point_at(self.rejoin_progress) - p).norm()
+            < self.config.handback_distance + 0.05
     }
 
     /// The closest free grid point to `p` (the robot may touch an obstacle,

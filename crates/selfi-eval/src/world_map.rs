@@ -35,8 +35,18 @@ pub fn map_drawing(scenario: &Scenario, world: &StaticWorld) -> MapDrawing {
     let seg = |(a, b): ([f32; 2], [f32; 2])| {
         Segment::new(Point2::new(a[0], a[1]), Point2::new(b[0], b[1]))
     };
-    let walls = scenario.walls.iter().flat_map(wall_segments).map(seg).collect();
-    let glass = scenario.glass.iter().flat_map(wall_segments).map(seg).collect();
+    let walls = scenario
+        .walls
+        .iter()
+        .flat_map(wall_segments)
+        .map(seg)
+        .collect();
+    let glass = scenario
+        .glass
+        .iter()
+        .flat_map(wall_segments)
+        .map(seg)
+        .collect();
     let unseen_labels: Vec<String> = scenario
         .small_objects
         .iter()

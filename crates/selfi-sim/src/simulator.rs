@@ -42,7 +42,7 @@ use selfi_core::{
 
 use crate::crowd::{Crowd, RobotAgent, push_out_of_static};
 use crate::render::{PanoramaRenderer, PedestrianAppearance};
-use crate::robot_dynamics::{RobotDynamics, disc_contact};
+use crate::robot_dynamics::RobotDynamics;
 use crate::scenario::Scenario;
 use crate::sensors::{
     DepthEstimator, DepthSource, Imu, MarkerDetector, PedestrianDetector, VisualOdometry,
@@ -364,21 +364,32 @@ impl Simulator {
                 self.scratch_positions.clear();
             }
             let world = &self.world;
-            let overlaps = &mut self.scratch_overlaps;
             let peds = &self.scratch_positions;
+            // Distances at the start of the sub-step: a body already touching
+            // something may slide along it or leave it, never move deeper
+            // (a plain overlap test would make every surface sticky).
+            let here = self.robot.position();
+            let probe = ROBOT_BODY_RADIUS + STATIC_CLEARANCE_PROBE;
+            let static_here = if (here - start).norm() < free_radius {
+                f32::INFINITY
+            } else {
+                world.distance_to_static(here, probe)
+            };
+            let contact_radius = ROBOT_BODY_RADIUS + PEDESTRIAN_RADIUS;
             let contact = self.robot.substep(SUBSTEP_DT, |p| {
-                disc_contact(
-                    p,
-                    |q| {
-                        if (q - start).norm() < free_radius {
-                            return false;
-                        }
-                        world.overlapping_disc(*q, ROBOT_BODY_RADIUS, overlaps);
-                        !overlaps.is_empty()
-                    },
-                    peds,
-                    PEDESTRIAN_RADIUS,
-                )
+                let static_hit = |q: &Point2<f32>| {
+                    if (q - start).norm() < free_radius {
+                        return false;
+                    }
+                    let d = world.distance_to_static(*q, probe);
+                    deepens(d, static_here, ROBOT_BODY_RADIUS)
+                };
+                if static_hit(p) {
+                    return Some(ContactKind::Static);
+                }
+                peds.iter()
+                    .any(|o| deepens((o - p).norm(), (o - here).norm(), contact_radius))
+                    .then_some(ContactKind::Pedestrian)
             });
             let t1 = Instant::now();
             let agent = RobotAgent {
@@ -540,6 +551,16 @@ impl Robot for Simulator {
         Some(frame)
     }
 }
+
+/// Whether a move that brings a surface to distance `after` (from `before`)
+/// is blocked for a body of contact distance `radius`: it is when it would
+/// overlap by more than [`SLIDE_TOLERANCE`], or overlap and get closer.
+fn deepens(after: f32, before: f32, radius: f32) -> bool {
+    after < radius - SLIDE_TOLERANCE || (after < radius && after < before - 1e-6)
+}
+
+/// Largest overlap (m) a sliding contact may reach through rounding.
+const SLIDE_TOLERANCE: f32 = 1e-5;
 
 fn push_once(list: &mut Vec<ContactKind>, c: ContactKind) {
     if !list.contains(&c) {

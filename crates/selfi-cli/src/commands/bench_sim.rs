@@ -12,7 +12,9 @@ use crate::cli::BenchSimArgs;
 pub fn run(args: BenchSimArgs) -> Result<()> {
     let scenario = Scenario::resolve(&args.scenario)?;
     if cfg!(debug_assertions) {
-        eprintln!("warning: debug build; run `cargo run --release -p selfi -- bench-sim` for real numbers");
+        eprintln!(
+            "warning: debug build; run `cargo run --release -p selfi -- bench-sim` for real numbers"
+        );
     }
     let mut reports = Vec::new();
     println!(

@@ -16,7 +16,9 @@ pub fn run(args: DemoArgs) -> Result<()> {
     };
     config.episode.laps = 1;
     println!("SELFI-rs demo: the sampling-based motion planner* drives one lap of env1");
-    println!("(its point cloud misses glass and most small objects: the model error SELFI corrects)\n");
+    println!(
+        "(its point cloud misses glass and most small objects: the model error SELFI corrects)\n"
+    );
     let report = super::eval::evaluate(&config, &args.out, args.force)?;
     super::render::write_views(&config, &args.out)?;
     println!(

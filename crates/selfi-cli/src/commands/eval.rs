@@ -25,7 +25,10 @@ pub fn apply_run_args(config: &mut EvalConfig, args: &RunArgs) -> Result<()> {
         config.seed = seed;
     }
     if let Some(o) = &args.obstacles {
-        config.sim.obstacle_set = o.parse().map_err(anyhow::Error::msg).context("--obstacles")?;
+        config.sim.obstacle_set = o
+            .parse()
+            .map_err(anyhow::Error::msg)
+            .context("--obstacles")?;
     }
     if let Some(p) = &args.preset {
         let camera = camera_preset(p)?;
@@ -71,7 +74,8 @@ pub fn prepare_out_dir(out: &Path, force: bool) -> Result<()> {
                     out.display()
                 );
             }
-            std::fs::remove_dir_all(out).with_context(|| format!("cannot remove {}", out.display()))?;
+            std::fs::remove_dir_all(out)
+                .with_context(|| format!("cannot remove {}", out.display()))?;
         }
     }
     Ok(())
@@ -83,7 +87,10 @@ pub fn evaluate(config: &EvalConfig, out: &Path, force: bool) -> Result<EvalRepo
     let scenario = Scenario::resolve(&config.scenario)?;
     let mut controller = make_controller(config)?;
     prepare_out_dir(out, force)?;
-    println!("# resolved configuration (saved to {}/config.toml)", out.display());
+    println!(
+        "# resolved configuration (saved to {}/config.toml)",
+        out.display()
+    );
     println!("{}", config.to_toml());
     let bar = eval_bar(config.episode.laps);
     let report = run_evaluation(config, &scenario, controller.as_mut(), out, &mut |p| {
@@ -104,15 +111,25 @@ pub fn print_report(config: &EvalConfig, report: &EvalReport) {
         o.time,
         o.steps,
         o.interventions.len(),
-        if o.timed_out { " — stopped at the time limit" } else { "" }
+        if o.timed_out {
+            " — stopped at the time limit"
+        } else {
+            ""
+        }
     );
     let row = TableRow {
         environment: Some(report.scored.header.scenario.clone()),
         method: report.scored.header.controller.clone(),
         summary: report.scored.summary.summary.clone(),
     };
-    println!("\n{}", render_markdown_table(std::slice::from_ref(&row), &TABLE_I));
-    println!("{}", render_markdown_table(std::slice::from_ref(&row), &EXTRAS));
+    println!(
+        "\n{}",
+        render_markdown_table(std::slice::from_ref(&row), &TABLE_I)
+    );
+    println!(
+        "{}",
+        render_markdown_table(std::slice::from_ref(&row), &EXTRAS)
+    );
     println!("Run directory: {}", report.out_dir.display());
 }
 

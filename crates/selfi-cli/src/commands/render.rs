@@ -5,7 +5,9 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use selfi_core::{Robot, pose_from_xyt};
-use selfi_eval::figures::{CameraPngOptions, TrajectoryFigureConfig, save_camera_png_with, trajectory_svg};
+use selfi_eval::figures::{
+    CameraPngOptions, TrajectoryFigureConfig, save_camera_png_with, trajectory_svg,
+};
 use selfi_eval::route_progress::RoutePolyline;
 use selfi_eval::trajectory_log::{LogKind, PoseRecord};
 use selfi_eval::world_map::{floor_plan_image, map_drawing};
@@ -35,7 +37,10 @@ pub fn write_views(config: &EvalConfig, out: &Path) -> Result<()> {
     .with_start_pose(PoseRecord::from(&sim.truth().robot_pose))
     .with_route(world.route.clone());
     let fig = TrajectoryFigureConfig {
-        title: Some(format!("{} — {} obstacles", scenario.name, config.sim.obstacle_set)),
+        title: Some(format!(
+            "{} — {} obstacles",
+            scenario.name, config.sim.obstacle_set
+        )),
         draw_pedestrians: false,
         ..TrajectoryFigureConfig::default()
     };
@@ -45,8 +50,11 @@ pub fn write_views(config: &EvalConfig, out: &Path) -> Result<()> {
     }
     let png = floor_plan_image(world, 20.0);
     let mut bytes = Vec::new();
-    png.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .context("encode map.png")?;
+    png.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .context("encode map.png")?;
     atomic_write(out.join("map.png"), &bytes)?;
 
     let options = CameraPngOptions {
@@ -59,8 +67,14 @@ pub fn write_views(config: &EvalConfig, out: &Path) -> Result<()> {
         let p = route.point_at(s);
         let q = route.point_at(s + 0.5);
         let pose = pose_from_xyt(p.x, p.y, (q.y - p.y).atan2(q.x - p.x));
-        let frame = sim.render_at(&pose).context("the simulator renders views")?;
-        let name = if k == 0 { "camera_front.png".to_string() } else { format!("camera_{k:02}.png") };
+        let frame = sim
+            .render_at(&pose)
+            .context("the simulator renders views")?;
+        let name = if k == 0 {
+            "camera_front.png".to_string()
+        } else {
+            format!("camera_{k:02}.png")
+        };
         save_camera_png_with(&frame, out.join(name), &options)?;
     }
     Ok(())

@@ -16,8 +16,12 @@ pub fn run(args: ScoreArgs) -> Result<()> {
     } else {
         args.run.clone()
     };
-    let scored = score_run(&dir, &MetricsConfig::default(), &ShortestPathConfig::default())
-        .with_context(|| format!("cannot score {}", dir.display()))?;
+    let scored = score_run(
+        &dir,
+        &MetricsConfig::default(),
+        &ShortestPathConfig::default(),
+    )
+    .with_context(|| format!("cannot score {}", dir.display()))?;
     println!(
         "{} — {} — seed {} — {} obstacles — {} laps ({} completed)",
         scored.header.scenario,
@@ -33,7 +37,13 @@ pub fn run(args: ScoreArgs) -> Result<()> {
         method: scored.header.controller.clone(),
         summary: scored.summary.summary.clone(),
     };
-    println!("{}", render_markdown_table(std::slice::from_ref(&row), &TABLE_I));
-    println!("{}", render_markdown_table(std::slice::from_ref(&row), &EXTRAS));
+    println!(
+        "{}",
+        render_markdown_table(std::slice::from_ref(&row), &TABLE_I)
+    );
+    println!(
+        "{}",
+        render_markdown_table(std::slice::from_ref(&row), &EXTRAS)
+    );
     Ok(())
 }

@@ -114,8 +114,6 @@ pub struct PanoramaRenderer {
     pedestrians: Vec<PedestrianAppearance>,
     floor: FloorColumn,
     column: Vec<Rgb>,
-    /// `column` as bytes.
-    column_bytes: Vec<u8>,
 }
 
 impl PanoramaRenderer {
@@ -171,7 +169,6 @@ impl PanoramaRenderer {
             pedestrians: Vec::new(),
             floor: FloorColumn::default(),
             column: vec![[0.0; 3]; h],
-            column_bytes: vec![0; 3 * h],
         }
     }
 
@@ -234,17 +231,10 @@ impl PanoramaRenderer {
             let planes = &mut frame.data[base * h * h..(base + 3) * h * h];
             let (red, rest) = planes.split_at_mut(h * h);
             let (green, blue) = rest.split_at_mut(h * h);
-            // Convert the whole column at once (vectorises), then scatter.
-            for (o, v) in self.column_bytes.iter_mut().zip(self.column.as_flattened()) {
-                *o = (v + 0.5) as u8;
-            }
-            for (i, px) in (col..h * h)
-                .step_by(h)
-                .zip(self.column_bytes.chunks_exact(3))
-            {
-                red[i] = px[0];
-                green[i] = px[1];
-                blue[i] = px[2];
+            for (i, px) in (col..h * h).step_by(h).zip(&self.column) {
+                red[i] = (px[0] + 0.5) as u8;
+                green[i] = (px[1] + 0.5) as u8;
+                blue[i] = (px[2] + 0.5) as u8;
             }
         }
     }
