@@ -500,14 +500,15 @@ mod tests {
     fn teleoperated_steps_can_be_excluded() {
         let mut log = hand_log(1.0);
         log.records[5].teleoperated = true;
-        let cfg = MetricsConfig {
-            include_teleoperated: false,
-            ..MetricsConfig::default()
-        };
-        let b = lap_metrics(&log, &map(), 1.5, None, &cfg).unwrap()[1];
+        // The default leaves teleoperated records out.
+        let b = lap_metrics(&log, &map(), 1.5, None, &MetricsConfig::default()).unwrap()[1];
         assert_eq!((b.nco, b.co, b.int), (0.0, 1, 1));
         assert_relative_eq!(b.lap_time, 4.0);
-        let b = lap_metrics(&log, &map(), 1.5, None, &MetricsConfig::default()).unwrap()[1];
+        let all = MetricsConfig {
+            include_teleoperated: true,
+            ..MetricsConfig::default()
+        };
+        let b = lap_metrics(&log, &map(), 1.5, None, &all).unwrap()[1];
         assert_eq!((b.nco, b.co), (1.0, 2));
     }
 

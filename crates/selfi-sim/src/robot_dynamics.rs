@@ -276,16 +276,14 @@ impl RobotDynamics {
 pub fn advance(pose: &Pose2, v: f32, omega: f32, dt: f32) -> Pose2 {
     let theta = pose.rotation.angle();
     let dtheta = omega * dt;
-    let (dx, dy) = if dtheta.abs() < 1e-6 {
-        let mid = theta + 0.5 * dtheta;
-        (v * dt * mid.cos(), v * dt * mid.sin())
-    } else {
-        let r = v / omega;
-        (
-            r * ((theta + dtheta).sin() - theta.sin()),
-            -r * ((theta + dtheta).cos() - theta.cos()),
-        )
-    };
+    // Chord of the arc: length `v dt sin(h) / h` with `h = dtheta / 2`, in the
+    // direction `theta + h`. Exact, and stable for small `dtheta` (the
+    // `v / omega` radius form cancels catastrophically there).
+    let h = 0.5 * dtheta;
+    let sinc = if h.abs() < 1e-4 { 1.0 - h * h / 6.0 } else { h.sin() / h };
+    let chord = v * dt * sinc;
+    let mid = theta + h;
+    let (dx, dy) = (chord * mid.cos(), chord * mid.sin());
     Pose2::new(
         Vector2::new(pose.translation.x + dx, pose.translation.y + dy),
         theta + dtheta,
