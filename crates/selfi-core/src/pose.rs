@@ -45,8 +45,7 @@ mod tests {
     use proptest::prelude::*;
 
     fn arb_pose() -> impl Strategy<Value = Pose2> {
-        (-50.0f32..50.0, -50.0f32..50.0, -3.14f32..3.14)
-            .prop_map(|(x, y, t)| pose_from_xyt(x, y, t))
+        (-50.0f32..50.0, -50.0f32..50.0, -3.1f32..3.1).prop_map(|(x, y, t)| pose_from_xyt(x, y, t))
     }
 
     proptest! {

@@ -74,7 +74,7 @@ impl EpisodeConfig {
                 self.teleop_clearance
             )));
         }
-        if !(self.progress_window > 0.0) {
+        if !(self.progress_window.is_finite() && self.progress_window > 0.0) {
             return Err(HarnessError::Config(format!(
                 "episode.progress_window: must be > 0 m (got {})",
                 self.progress_window

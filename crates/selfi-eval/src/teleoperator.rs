@@ -72,7 +72,7 @@ impl TeleopConfig {
                 return Err(format!("{name}: must be > 0 (got {v})"));
             }
         }
-        if !(self.pedestrian_wait_distance >= 0.0) {
+        if !(self.pedestrian_wait_distance.is_finite() && self.pedestrian_wait_distance >= 0.0) {
             return Err(format!(
                 "teleop.pedestrian_wait_distance: must be >= 0 m (got {})",
                 self.pedestrian_wait_distance

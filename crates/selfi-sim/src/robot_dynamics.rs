@@ -280,7 +280,11 @@ pub fn advance(pose: &Pose2, v: f32, omega: f32, dt: f32) -> Pose2 {
     // direction `theta + h`. Exact, and stable for small `dtheta` (the
     // `v / omega` radius form cancels catastrophically there).
     let h = 0.5 * dtheta;
-    let sinc = if h.abs() < 1e-4 { 1.0 - h * h / 6.0 } else { h.sin() / h };
+    let sinc = if h.abs() < 1e-4 {
+        1.0 - h * h / 6.0
+    } else {
+        h.sin() / h
+    };
     let chord = v * dt * sinc;
     let mid = theta + h;
     let (dx, dy) = (chord * mid.cos(), chord * mid.sin());
