@@ -33,6 +33,9 @@ pub struct ShortestPathConfig {
     pub clearance: f32,
     /// Shorten the grid path by line-of-sight smoothing (default: `true`).
     pub smooth: bool,
+    /// A route node inside an obstacle's clearance is moved to the nearest
+    /// free cell within this distance (default: `1.0` m).
+    pub snap_radius: f32,
     /// Largest grid the planner allocates (default: `25_000_000` cells, e.g.
     /// 500 m x 500 m at 0.1 m).
     pub max_cells: usize,
@@ -44,6 +47,7 @@ impl Default for ShortestPathConfig {
             cell_size: 0.1,
             clearance: selfi_core::constants::ROBOT_BODY_RADIUS,
             smooth: true,
+            snap_radius: 1.0,
             max_cells: 25_000_000,
         }
     }
@@ -59,6 +63,12 @@ impl ShortestPathConfig {
             return bad(
                 "cell_size",
                 format!("must be finite and > 0 m, found {}", self.cell_size),
+            );
+        }
+        if !(self.snap_radius.is_finite() && self.snap_radius >= 0.0) {
+            return bad(
+                "snap_radius",
+                format!("must be finite and >= 0 m, found {}", self.snap_radius),
             );
         }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
@@ -189,16 +199,27 @@ pub fn plan_route(
     }
     let grid = OccupancyGrid::from_map(map, config.cell_size, config.clearance);
     let n_distinct = nodes.len() - 1;
-    for (index, p) in nodes[..n_distinct].iter().enumerate() {
-        if !grid.cell_of(*p).is_some_and(|c| grid.is_free_cell(c)) {
-            return Err(ShortestPathError::NodeNotFree {
-                index,
-                x: p.x,
-                y: p.y,
-                clearance: config.clearance,
-            });
+    // A node covered by an obstacle's clearance (e.g. a small object placed
+    // on the route) moves to the nearest free cell within `snap_radius`.
+    let mut nodes = nodes;
+    for (index, p) in nodes[..n_distinct].iter_mut().enumerate() {
+        match grid
+            .cell_of(*p)
+            .and_then(|c| nearest_free_cell(&grid, c, config.snap_radius))
+        {
+            Some(c) if c == grid.cell_of(*p).expect("checked") => {}
+            Some(c) => *p = grid.centre(c),
+            None => {
+                return Err(ShortestPathError::NodeNotFree {
+                    index,
+                    x: p.x,
+                    y: p.y,
+                    clearance: config.clearance,
+                });
+            }
         }
     }
+    nodes[n_distinct] = nodes[0];
     let mut legs = Vec::with_capacity(n_distinct);
     for from in 0..n_distinct {
         let to = (from + 1) % n_distinct;
@@ -218,6 +239,32 @@ pub fn plan_route(
         });
     }
     Ok(RoutePlan { legs })
+}
+
+/// The free cell nearest to `c` (itself if free) within `radius` metres.
+fn nearest_free_cell(grid: &OccupancyGrid, c: Cell, radius: f32) -> Option<Cell> {
+    if grid.is_free_cell(c) {
+        return Some(c);
+    }
+    let r = (radius / grid.cell_size()).ceil() as i64;
+    let mut best: Option<(i64, Cell)> = None;
+    for dy in -r..=r {
+        for dx in -r..=r {
+            let d2 = dx * dx + dy * dy;
+            if d2 > r * r || best.is_some_and(|(b, _)| d2 >= b) {
+                continue;
+            }
+            let (x, y) = (c.0 as i64 + dx, c.1 as i64 + dy);
+            if x < 0 || y < 0 {
+                continue;
+            }
+            let n = (x as usize, y as usize);
+            if grid.is_free_cell(n) {
+                best = Some((d2, n));
+            }
+        }
+    }
+    best.map(|(_, n)| n)
 }
 
 /// Lap length `l` (m) of the closed loop through `route`: [`plan_route`]'s sum of legs.
@@ -471,9 +518,26 @@ mod tests {
     }
 
     #[test]
+    fn node_under_an_obstacle_snaps_to_free_space() {
+        // Node 1 at y = 0.1 is within the wall's clearance; it snaps to y = 0.35
+        // (the first free cell centre), so the leg is about 8 m long.
+        let route = [Point2::new(1.0, 1.0), Point2::new(9.0, 0.1)];
+        let plan = plan_route(&corridor(), &route, &ShortestPathConfig::default()).unwrap();
+        assert!(
+            (plan.legs[0].length - 8.02).abs() < 0.1,
+            "{}",
+            plan.legs[0].length
+        );
+    }
+
+    #[test]
     fn node_in_an_obstacle_is_named() {
         let route = [Point2::new(1.0, 1.0), Point2::new(9.0, 0.1)];
-        let err = plan_route(&corridor(), &route, &ShortestPathConfig::default()).unwrap_err();
+        let no_snap = ShortestPathConfig {
+            snap_radius: 0.0,
+            ..ShortestPathConfig::default()
+        };
+        let err = plan_route(&corridor(), &route, &no_snap).unwrap_err();
         assert!(
             matches!(err, ShortestPathError::NodeNotFree { index: 1, .. }),
             "{err}"

@@ -1,0 +1,130 @@
+//! End-to-end evaluation on a built-in scenario with the tiny camera preset:
+//! the run directory, the interventions, score-from-logs, determinism.
+
+use std::path::Path;
+
+use selfi_eval::evaluation::files;
+use selfi_eval::{
+    EvalConfig, MetricsConfig, RobotLog, ShortestPathConfig, read_trajectory, run_evaluation,
+    score_run,
+};
+use selfi_nav::SamplingPlanner;
+use selfi_sim::scenario::Scenario;
+use selfi_sim::sim_config::SimConfig;
+
+fn config(seed: u64) -> EvalConfig {
+    let mut c = EvalConfig {
+        seed,
+        ..EvalConfig::default()
+    };
+    c.sim = SimConfig {
+        obstacle_set: c.sim.obstacle_set,
+        ..SimConfig::tiny()
+    };
+    c.episode.laps = 1;
+    c
+}
+
+fn run(dir: &Path, seed: u64) -> selfi_eval::EvalReport {
+    let c = config(seed);
+    let scenario = Scenario::resolve("env1").unwrap();
+    let mut planner = SamplingPlanner::new(c.sampling_planner.clone()).unwrap();
+    run_evaluation(&c, &scenario, &mut planner, dir, &mut |_| {}).unwrap()
+}
+
+#[test]
+fn eval_writes_the_run_directory_and_score_reproduces_it() {
+    let tmp = tempdir("eval_pipeline_a");
+    let report = run(&tmp, 0);
+    for f in [
+        files::CONFIG,
+        files::TRAJECTORY,
+        files::COUNTERFACTUAL,
+        files::LAPS,
+        files::SUMMARY,
+        files::MAP_SVG,
+    ] {
+        assert!(tmp.join(f).is_file(), "{f} missing");
+    }
+    // One lap was completed.
+    assert_eq!(report.outcome.laps, 1);
+    assert_eq!(report.scored.laps.len(), 1);
+    assert!(report.scored.laps[0].completed);
+    let lap = &report.scored.laps[0];
+    assert!(lap.spl > 0.0 && lap.spl <= 1.0, "SPL {}", lap.spl);
+    assert!(lap.stl > 0.0 && lap.stl <= 1.0, "STL {}", lap.stl);
+    // The counted interventions are exactly the triggers logged.
+    let log: RobotLog = read_trajectory(tmp.join(files::TRAJECTORY)).unwrap();
+    let triggers = log
+        .records
+        .iter()
+        .filter(|r| r.intervention.is_some())
+        .count();
+    assert_eq!(triggers, report.outcome.interventions.len());
+    assert_eq!(lap.int as usize, triggers);
+    // Score from the logs alone gives the same numbers.
+    let rescored = score_run(
+        &tmp,
+        &MetricsConfig::default(),
+        &ShortestPathConfig::default(),
+    )
+    .unwrap();
+    assert_eq!(rescored.laps, report.scored.laps);
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
+fn interventions_truncate_and_hand_over_to_the_teleoperator() {
+    let tmp = tempdir("eval_pipeline_b");
+    run(&tmp, 3);
+    let log: RobotLog = read_trajectory(tmp.join(files::TRAJECTORY)).unwrap();
+    let recs = &log.records;
+    assert!(
+        recs.iter().all(|r| !r.terminated),
+        "a continuing task never terminates"
+    );
+    let mut saw = 0;
+    for (i, r) in recs.iter().enumerate() {
+        if r.intervention.is_some() {
+            saw += 1;
+            // The trigger step is the last autonomous one: truncated, not teleoperated.
+            assert!(r.truncated && !r.teleoperated, "step {}", r.step);
+            // The next step is teleoperated (or the robot was carried at once).
+            if let Some(next) = recs.get(i + 1) {
+                assert!(next.teleoperated || next.intervention.is_none());
+            }
+        }
+        if r.teleoperated {
+            assert!(
+                r.intervention.is_none(),
+                "no trigger counts during teleoperation"
+            );
+        }
+    }
+    // The last record ends the episode: truncated.
+    assert!(recs.last().unwrap().truncated);
+    // The planner misses small objects and glass in env1: it needs help.
+    assert!(saw > 0, "expected at least one intervention in env1");
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
+fn same_seed_gives_byte_identical_logs() {
+    let a = tempdir("eval_pipeline_c");
+    let b = tempdir("eval_pipeline_d");
+    run(&a, 5);
+    run(&b, 5);
+    for f in [files::TRAJECTORY, files::COUNTERFACTUAL, files::LAPS] {
+        let x = std::fs::read(a.join(f)).unwrap();
+        let y = std::fs::read(b.join(f)).unwrap();
+        assert!(x == y, "{f} differs between two runs with the same seed");
+    }
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
+fn tempdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("selfi-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
