@@ -1,63 +1,18 @@
 //! The building generator: every building is valid and drivable, the same
 //! seed gives the same building, and bad configurations name their field.
 
-use nalgebra::{Point2, Vector2};
+mod common;
+
+use common::route_geometry::{
+    CHAIR_CLEARANCE, PEDESTRIAN_CLEARANCE, ROUTE_CLEARANCE, extent, p, project_on_path, samples,
+};
+use nalgebra::Vector2;
 use proptest::prelude::*;
 use selfi_sim::procedural::{
     Interval, ProceduralConfig, TRAIN_SMALL_OBJECT_COLORS, generate_building, try_generate_building,
 };
-use selfi_sim::scenario::{ObstacleSet, Scenario, ShapeSpec, SmallObjectSet};
+use selfi_sim::scenario::{ObstacleSet, Scenario, SmallObjectSet};
 use selfi_sim::world::{ObstacleKind, StaticWorld};
-
-/// Clearance of the route from walls, glass and furniture (m): robot radius 0.3 m plus margin.
-const ROUTE_CLEARANCE: f32 = 0.45;
-/// Clearance of the route from the always-present chairs (m).
-const CHAIR_CLEARANCE: f32 = 0.35;
-/// Clearance of pedestrian routes from static geometry and chairs (m).
-const PEDESTRIAN_CLEARANCE: f32 = 0.3;
-
-fn p(xy: [f32; 2]) -> Point2<f32> {
-    Point2::new(xy[0], xy[1])
-}
-
-/// Points every `step` metres along a polyline, both ends included.
-fn samples(path: &[[f32; 2]], step: f32) -> Vec<Point2<f32>> {
-    let mut out = Vec::new();
-    for w in path.windows(2) {
-        let (a, b) = (p(w[0]), p(w[1]));
-        let n = ((b - a).norm() / step).ceil().max(1.0) as usize;
-        for i in 0..n {
-            out.push(a + (b - a) * (i as f32 / n as f32));
-        }
-    }
-    out.push(p(*path.last().expect("non-empty path")));
-    out
-}
-
-/// Distance from `q` to a polyline, the arc length and the direction there.
-fn project_on_path(path: &[[f32; 2]], q: Point2<f32>) -> (f32, f32, Vector2<f32>) {
-    let mut best = (f32::INFINITY, 0.0, Vector2::x());
-    let mut s0 = 0.0;
-    for w in path.windows(2) {
-        let (a, b) = (p(w[0]), p(w[1]));
-        let ab = b - a;
-        let len = ab.norm();
-        let t = ((q - a).dot(&ab) / (len * len)).clamp(0.0, 1.0);
-        let d = (q - (a + ab * t)).norm();
-        if d < best.0 {
-            best = (d, s0 + t * len, ab / len);
-        }
-        s0 += len;
-    }
-    best
-}
-
-fn extent(shape: &ShapeSpec) -> f32 {
-    match *shape {
-        ShapeSpec::Circle { radius, .. } => radius,
-        ShapeSpec::Box { size, .. } => 0.5 * size[0].hypot(size[1]),
-    }
-}
 
 /// Everything a generated building must satisfy; `label` names it in failures.
 fn check_building(s: &Scenario, label: &str) {

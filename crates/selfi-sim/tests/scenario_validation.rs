@@ -1,59 +1,21 @@
 //! Scenario files: the built-in environments are drivable and complete, and
 //! files with mistakes are refused with messages that name the field.
 
+mod common;
+
+use common::route_geometry::{
+    CHAIR_CLEARANCE, PEDESTRIAN_CLEARANCE, ROUTE_CLEARANCE, extent, p, project_on_path, samples,
+};
 use nalgebra::{Point2, Vector2};
 use selfi_sim::scenario::{
     ObstacleSet, Scenario, ScenarioError, ScenarioErrorKind, ShapeSpec, SmallObjectSet,
 };
 use selfi_sim::world::{ObstacleKind, StaticWorld};
 
-/// Clearance the route keeps from walls, glass and furniture in the built-ins (m):
-/// robot radius 0.3 m plus margin.
-const ROUTE_CLEARANCE: f32 = 0.45;
-/// Clearance the route keeps from the always-present chairs (m).
-const CHAIR_CLEARANCE: f32 = 0.35;
-/// Clearance pedestrian routes keep from static geometry and chairs (m).
-const PEDESTRIAN_CLEARANCE: f32 = 0.3;
 /// Route sampling step (m).
 const STEP: f32 = 0.25;
 
 // ------------------------------------------------------------ helpers ----
-
-fn p(xy: [f32; 2]) -> Point2<f32> {
-    Point2::new(xy[0], xy[1])
-}
-
-/// Points every `step` metres along a polyline, both ends included.
-fn samples(path: &[[f32; 2]], step: f32) -> Vec<Point2<f32>> {
-    let mut out = Vec::new();
-    for w in path.windows(2) {
-        let (a, b) = (p(w[0]), p(w[1]));
-        let n = ((b - a).norm() / step).ceil().max(1.0) as usize;
-        for i in 0..n {
-            out.push(a + (b - a) * (i as f32 / n as f32));
-        }
-    }
-    out.push(p(*path.last().expect("non-empty path")));
-    out
-}
-
-/// Distance from `q` to a polyline and the arc length of the closest point.
-fn project_on_path(path: &[[f32; 2]], q: Point2<f32>) -> (f32, f32) {
-    let mut best = (f32::INFINITY, 0.0);
-    let mut s0 = 0.0;
-    for w in path.windows(2) {
-        let (a, b) = (p(w[0]), p(w[1]));
-        let ab = b - a;
-        let len = ab.norm();
-        let t = ((q - a).dot(&ab) / (len * len)).clamp(0.0, 1.0);
-        let d = (q - (a + ab * t)).norm();
-        if d < best.0 {
-            best = (d, s0 + t * len);
-        }
-        s0 += len;
-    }
-    best
-}
 
 /// Unit direction of the route at arc length `s`.
 fn direction_at(path: &[[f32; 2]], s: f32) -> Vector2<f32> {
@@ -67,14 +29,6 @@ fn direction_at(path: &[[f32; 2]], s: f32) -> Vector2<f32> {
     }
     let n = path.len();
     (p(path[n - 1]) - p(path[n - 2])).normalize()
-}
-
-/// Radius of a disc that contains the footprint, around its centre (m).
-fn extent(shape: &ShapeSpec) -> f32 {
-    match *shape {
-        ShapeSpec::Circle { radius, .. } => radius,
-        ShapeSpec::Box { size, .. } => 0.5 * (size[0].hypot(size[1])),
-    }
 }
 
 /// The static world without any small object (they are meant to be on the route).
@@ -170,7 +124,7 @@ fn check_builtin(name: &str) -> Scenario {
     assert!(!s.markers.is_empty(), "{name}: has markers");
     let mut at = Vec::new();
     for m in &s.markers {
-        let (d, arc) = project_on_path(route, p(m.position));
+        let (d, arc, _) = project_on_path(route, p(m.position));
         assert!(
             d <= 3.0,
             "{name}: marker {} is {d:.2} m from the route",
@@ -247,7 +201,7 @@ fn check_builtin(name: &str) -> Scenario {
     }
     for o in train.iter().chain(unseen.iter()) {
         let c = p(o.shape.center());
-        let (d, arc) = project_on_path(route, c);
+        let (d, arc, _) = project_on_path(route, c);
         assert!(
             d - extent(&o.shape) < 0.3,
             "{name}: object at {:?} is not in the robot's way ({d:.2} m off the route)",
@@ -392,7 +346,7 @@ fn env3_corridors_are_narrow_with_glass_and_few_pedestrians() {
     let route = &s.route.waypoints;
     let mut narrow = 0;
     for q in samples(route, 1.0) {
-        let (_, arc) = project_on_path(route, q);
+        let (_, arc, _) = project_on_path(route, q);
         let dir = direction_at(route, arc);
         let normal = Vector2::new(-dir.y, dir.x);
         let left = bare.cast_ray(q, normal, 5.0, |_| true).map(|h| h.distance);

@@ -2,6 +2,8 @@
 
 #![allow(dead_code)]
 
+pub mod route_geometry;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use selfi_core::Action;
