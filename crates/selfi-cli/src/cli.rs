@@ -29,6 +29,48 @@ pub enum Command {
     Render(RenderArgs),
     /// Simulator control steps per second with rendering (H = 64 and 128, 20 pedestrians).
     BenchSim(BenchSimArgs),
+    /// Collect the HuRoN-sim offline dataset in procedural buildings (or resume a collection).
+    Collect(CollectArgs),
+    /// Offline pre-training on a HuRoN-sim dataset: pednet, sacson, pose-only, td3bc.
+    Pretrain(PretrainArgs),
+}
+
+/// `selfi pretrain`.
+#[derive(Debug, Args)]
+pub struct PretrainArgs {
+    /// `pednet`, `sacson`, `pose-only` or `td3bc`.
+    #[arg(long)]
+    pub method: String,
+    /// Dataset directory (written by `selfi collect`).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Checkpoint directory (latest.safetensors, config.json, loss.csv, loss.svg).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Total optimiser steps (default: 6000).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Samples per step (default: 32).
+    #[arg(long)]
+    pub batch: Option<usize>,
+    /// Seed of weights and batches (default: 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Adam learning rate (default: 3e-4).
+    #[arg(long)]
+    pub lr: Option<f64>,
+    /// Network preset `tiny`, `cpu` (default) or `paper`.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Frozen PedNet checkpoint for `sacson` (from `--method pednet`).
+    #[arg(long)]
+    pub pednet: Option<PathBuf>,
+    /// Continue the run in `--out` bit-for-bit.
+    #[arg(long)]
+    pub resume: bool,
+    /// TOML file with a full or partial `PretrainConfig`; flags override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 /// Arguments shared by commands that run a scenario.
@@ -122,4 +164,26 @@ pub struct BenchSimArgs {
     /// Write the report as JSON here as well.
     #[arg(long)]
     pub json: Option<PathBuf>,
+}
+
+/// `selfi collect`.
+#[derive(Debug, Args)]
+pub struct CollectArgs {
+    /// Size preset: `tiny` (tests, H = 16), `default` (about 3 h of robot
+    /// time, H = 64) or `large` (50 h) (default: `default`).
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// TOML file with a full collection configuration (instead of --preset).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Collection seed (default: the preset's, `0`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Total steps of the dataset (default: the preset's).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Dataset directory: created, or resumed if it holds a dataset of the
+    /// same configuration; any other non-empty directory is refused.
+    #[arg(long)]
+    pub out: PathBuf,
 }

@@ -26,6 +26,8 @@ fn main() {
         cli::Command::Score(a) => commands::score::run(a),
         cli::Command::Render(a) => commands::render::run(a),
         cli::Command::BenchSim(a) => commands::bench_sim::run(a),
+        cli::Command::Collect(a) => commands::collect::run(a),
+        cli::Command::Pretrain(a) => commands::pretrain::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

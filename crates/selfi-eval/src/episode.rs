@@ -10,7 +10,7 @@
 //! continuing, so no step is ever terminated here.
 
 use nalgebra::Point2;
-use selfi_core::{Action, GroundTruth, Observation, Robot, pose_theta};
+use selfi_core::{Action, DepthScan, GroundTruth, Observation, Robot, pose_theta};
 use selfi_nav::{ControlInput, Controller, NavigationStack};
 use selfi_sim::simulator::Simulator;
 use serde::{Deserialize, Serialize};
@@ -98,6 +98,13 @@ pub struct StepContext<'a> {
     pub observation: &'a Observation,
     /// Ground truth after the step.
     pub ground_truth: &'a GroundTruth,
+    /// Ground truth when `input` was computed, before the step.
+    pub ground_truth_before: &'a GroundTruth,
+    /// The offline reconstruction's depth scan
+    /// ([`Simulator::reconstruction_depth`]) at the robot pose of
+    /// `ground_truth_before`, i.e. the state `input` describes; present only
+    /// when the observer asks for it ([`EpisodeObserver::wants_reconstruction`]).
+    pub reconstruction: Option<&'a DepthScan>,
     /// Flags of the step (teleoperated, intervention, truncated, ...).
     pub flags: StepFlags,
 }
@@ -106,6 +113,13 @@ pub struct StepContext<'a> {
 pub trait EpisodeObserver {
     /// Called after every control step.
     fn on_step(&mut self, step: &StepContext<'_>);
+
+    /// Whether [`StepContext::reconstruction`] should be filled (default:
+    /// `false`). It costs one more depth estimate per step and draws from the
+    /// reconstruction's own random stream, so no other observation changes.
+    fn wants_reconstruction(&self) -> bool {
+        false
+    }
 }
 
 /// An observer that does nothing.
@@ -160,6 +174,32 @@ pub fn run_episode(
     observer: &mut dyn EpisodeObserver,
     progress: &mut dyn FnMut(EpisodeProgress),
 ) -> Result<EpisodeOutcome, HarnessError> {
+    run_episode_with_log(
+        sim,
+        first_observation,
+        nav,
+        controller,
+        config,
+        Some(log),
+        observer,
+        progress,
+    )
+}
+
+/// [`run_episode`] with the trajectory log optional: with `None` no
+/// ground-truth log is written (e.g. data collection, where the observer
+/// records everything it needs).
+#[allow(clippy::too_many_arguments)]
+pub fn run_episode_with_log(
+    sim: &mut Simulator,
+    first_observation: Observation,
+    nav: &mut NavigationStack,
+    controller: &mut dyn Controller,
+    config: &EpisodeConfig,
+    mut log: Option<&mut TrajectoryWriter<StepRecord>>,
+    observer: &mut dyn EpisodeObserver,
+    progress: &mut dyn FnMut(EpisodeProgress),
+) -> Result<EpisodeOutcome, HarnessError> {
     config.validate()?;
     let route = RoutePolyline::new(sim.world().route.clone());
     let lap_length = route.length();
@@ -186,6 +226,9 @@ pub fn run_episode(
     loop {
         let gt_before = sim.truth().clone();
         let input = nav.update(&obs, previous_action, Some(&gt_before));
+        let reconstruction = observer
+            .wants_reconstruction()
+            .then(|| sim.reconstruction_depth());
         let teleoperated = teleop.is_active();
         let action = if teleoperated {
             match teleop.act(&gt_before) {
@@ -225,23 +268,27 @@ pub fn run_episode(
             terminated: false,
             truncated: trigger.is_some() || done_laps || timed_out,
         };
-        if let Some(prev) = pending.take() {
-            log.write(&prev)?;
+        if let Some(log) = log.as_deref_mut() {
+            if let Some(prev) = pending.take() {
+                log.write(&prev)?;
+            }
+            pending = Some(StepRecord::from_ground_truth(
+                outcome.steps,
+                current_lap as u32,
+                &gt,
+                action,
+                obs.events,
+                flags,
+            ));
         }
-        pending = Some(StepRecord::from_ground_truth(
-            outcome.steps,
-            current_lap as u32,
-            &gt,
-            action,
-            obs.events,
-            flags,
-        ));
         observer.on_step(&StepContext {
             step: outcome.steps,
             input: &input,
             action,
             observation: &obs,
             ground_truth: &gt,
+            ground_truth_before: &gt_before,
+            reconstruction: reconstruction.as_ref(),
             flags,
         });
         outcome.steps += 1;
@@ -258,7 +305,7 @@ pub fn run_episode(
             break;
         }
     }
-    if let Some(prev) = pending.take() {
+    if let (Some(log), Some(prev)) = (log, pending.take()) {
         log.write(&prev)?;
     }
     outcome.laps = tracker.laps();

@@ -32,7 +32,9 @@ pub mod trajectory_log;
 pub mod world_map;
 
 pub use atomic::{AtomicFile, AtomicWriteError, atomic_write};
-pub use episode::{EpisodeConfig, EpisodeObserver, EpisodeOutcome, run_episode};
+pub use episode::{
+    EpisodeConfig, EpisodeObserver, EpisodeOutcome, StepContext, run_episode, run_episode_with_log,
+};
 pub use evaluation::{EvalConfig, EvalProgress, EvalReport, ScoredRun, run_evaluation, score_run};
 pub use harness_error::HarnessError;
 pub use laps::{LapSpan, LapSplitError, split_laps};

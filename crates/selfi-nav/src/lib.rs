@@ -1,6 +1,7 @@
 //! Navigation stack of SELFI-rs: topological map, AR-marker localization,
 //! goal selection, perception estimates (point cloud, pedestrian tracks and
-//! prediction), the controller interface and the sampling-planner baseline.
+//! prediction), the online reward, the controller interface and the
+//! sampling-planner baseline.
 //!
 //! Written against `selfi-core` only, so a real robot can replace the
 //! simulator underneath.
@@ -11,6 +12,7 @@ pub mod goal_selection;
 pub mod localization;
 pub mod map_recorder;
 pub mod navigation_stack;
+pub mod online_reward;
 pub mod pedestrian_prediction;
 pub mod pedestrian_tracks;
 pub mod point_cloud;
@@ -26,6 +28,7 @@ pub use goal_selection::{GoalTracker, GoalTrackerConfig};
 pub use localization::{MarkerLocalizer, MarkerLocalizerConfig};
 pub use map_recorder::{MapRecorder, MapRecorderConfig};
 pub use navigation_stack::{NavigationStack, NavigationStackConfig};
+pub use online_reward::{OnlineReward, OnlineRewardConfig, RewardTerms};
 pub use pedestrian_prediction::{ConstantVelocity, ConstantVelocityConfig, PedestrianPredictor};
 pub use pedestrian_tracks::{PedestrianTrack, TrackBuffer, TrackBufferConfig};
 pub use point_cloud::{PointCloudEstimator, PointCloudEstimatorConfig, min_distance};

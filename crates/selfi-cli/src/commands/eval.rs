@@ -54,9 +54,28 @@ pub fn make_controller(config: &EvalConfig) -> Result<Box<dyn Controller>> {
             SamplingPlanner::new(config.sampling_planner.clone())
                 .context("sampling_planner config")?,
         )),
-        other => bail!(
-            "unknown controller `{other}` (available: sampling; learned policies arrive with the offline stage)"
-        ),
+        other => match other.strip_prefix("checkpoint:") {
+            Some(path) => {
+                let controller = selfi_learn::PolicyController::from_checkpoint(
+                    Path::new(path),
+                    &selfi_learn::cpu_device(),
+                )
+                .with_context(|| format!("--controller {other}"))?;
+                let h = controller.config().input_size();
+                if h != config.sim.camera.size {
+                    let hint = match controller.config().preset() {
+                        Some(p) => format!("pass --preset {p}"),
+                        None => format!("set sim.camera.size = {h}"),
+                    };
+                    bail!(
+                        "--controller {other}: the policy takes {h}x{h} frames but the camera renders {c}x{c} ({hint})",
+                        c = config.sim.camera.size,
+                    );
+                }
+                Ok(Box::new(controller))
+            }
+            None => bail!("unknown controller `{other}` (available: sampling, checkpoint:PATH)"),
+        },
     }
 }
 

@@ -1,7 +1,9 @@
 //! One file per subcommand.
 
 pub mod bench_sim;
+pub mod collect;
 pub mod demo;
 pub mod eval;
+pub mod pretrain;
 pub mod render;
 pub mod score;

@@ -1,0 +1,232 @@
+//! The critic `Qbar` (SPEC S5): `feature ‖ tau → 4 x (FC → BN → ReLU) → FC`
+//! (five FC layers, the last linear), and the twin critics of TD3.
+
+use burn::module::Module;
+use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
+use burn::tensor::activation::relu;
+use burn::tensor::{Device, Tensor};
+use serde::{Deserialize, Serialize};
+
+use crate::actor::ActorOutput;
+use crate::learn_error::LearnError;
+
+/// Configuration of a [`Critic`] (and of each half of a [`TwinCritic`]).
+///
+/// Defaults: feature 512, [`ActorOutput::Sequence`] actions (16 inputs),
+/// hidden `[256, 256, 128, 64]` (the paper gives no widths; chosen to step
+/// down from the 528-wide input), batch-norm momentum 0.1, epsilon 1e-5.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CriticConfig {
+    /// Encoder feature dimension. Default 512.
+    pub feature_dim: usize,
+    /// The action input (`tau` of 16 or a single action of 2). Default sequence.
+    pub action: ActorOutput,
+    /// Widths of the four hidden layers. Default `[256, 256, 128, 64]`.
+    pub hidden: [usize; 4],
+    /// Batch-norm momentum. Default 0.1.
+    pub batch_norm_momentum: f64,
+    /// Batch-norm epsilon. Default 1e-5.
+    pub batch_norm_epsilon: f64,
+}
+
+impl Default for CriticConfig {
+    fn default() -> Self {
+        Self {
+            feature_dim: 512,
+            action: ActorOutput::Sequence,
+            hidden: [256, 256, 128, 64],
+            batch_norm_momentum: 0.1,
+            batch_norm_epsilon: 1e-5,
+        }
+    }
+}
+
+impl CriticConfig {
+    /// A critic on `feature_dim` features and this action kind; other fields default.
+    pub fn new(feature_dim: usize, action: ActorOutput) -> Self {
+        Self {
+            feature_dim,
+            action,
+            ..Self::default()
+        }
+    }
+
+    /// Sets the hidden widths.
+    pub fn with_hidden(mut self, hidden: [usize; 4]) -> Self {
+        self.hidden = hidden;
+        self
+    }
+
+    /// Sets the batch-norm momentum.
+    pub fn with_batch_norm_momentum(mut self, momentum: f64) -> Self {
+        self.batch_norm_momentum = momentum;
+        self
+    }
+
+    /// Sets the batch-norm epsilon.
+    pub fn with_batch_norm_epsilon(mut self, epsilon: f64) -> Self {
+        self.batch_norm_epsilon = epsilon;
+        self
+    }
+
+    /// Input width: `feature_dim + 2 T`.
+    pub fn input_dim(&self) -> usize {
+        self.feature_dim + self.action.dim()
+    }
+
+    /// Number of parameters of one critic.
+    pub fn num_params(&self) -> usize {
+        let mut n = 0;
+        let mut d = self.input_dim();
+        for &h in &self.hidden {
+            n += (d + 1) * h + 2 * h;
+            d = h;
+        }
+        n + d + 1
+    }
+
+    /// Checks widths and batch-norm settings.
+    ///
+    /// # Errors
+    ///
+    /// [`LearnError::InvalidConfig`] naming the offending field.
+    pub fn validate(&self) -> Result<(), LearnError> {
+        let bad = |m: &str| Err(LearnError::InvalidConfig(m.to_string()));
+        if self.feature_dim == 0 || self.hidden.contains(&0) {
+            return bad("critic.feature_dim and critic.hidden must be positive");
+        }
+        if !(0.0..=1.0).contains(&self.batch_norm_momentum) {
+            return bad("critic.batch_norm_momentum must be in [0, 1]");
+        }
+        if !(self.batch_norm_epsilon.is_finite() && self.batch_norm_epsilon > 0.0) {
+            return bad("critic.batch_norm_epsilon must be finite and > 0");
+        }
+        Ok(())
+    }
+
+    /// Builds one critic on `device` (panics on an invalid config; call
+    /// [`CriticConfig::validate`] first for an error).
+    pub fn init(&self, device: &Device) -> Critic {
+        if let Err(e) = self.validate() {
+            panic!("{e}");
+        }
+        let [h0, h1, h2, h3] = self.hidden;
+        let bn = |n| {
+            BatchNormConfig::new(n)
+                .with_momentum(self.batch_norm_momentum)
+                .with_epsilon(self.batch_norm_epsilon)
+                .init(device)
+        };
+        Critic {
+            fc0: LinearConfig::new(self.input_dim(), h0).init(device),
+            bn0: bn(h0),
+            fc1: LinearConfig::new(h0, h1).init(device),
+            bn1: bn(h1),
+            fc2: LinearConfig::new(h1, h2).init(device),
+            bn2: bn(h2),
+            fc3: LinearConfig::new(h2, h3).init(device),
+            bn3: bn(h3),
+            fc4: LinearConfig::new(h3, 1).init(device),
+            feature_dim: self.feature_dim,
+            action_dim: self.action.dim(),
+        }
+    }
+
+    /// Builds two independently initialised critics.
+    pub fn init_twin(&self, device: &Device) -> TwinCritic {
+        TwinCritic {
+            q1: self.init(device),
+            q2: self.init(device),
+        }
+    }
+}
+
+/// One critic. Field names are the checkpoint tensor names
+/// (`critic.q1.fc0.weight`, ...).
+#[derive(Module, Debug)]
+pub struct Critic {
+    /// Layer 0 (input → hidden 0).
+    pub fc0: Linear,
+    /// Batch norm after `fc0`.
+    pub bn0: BatchNorm,
+    /// Layer 1.
+    pub fc1: Linear,
+    /// Batch norm after `fc1`.
+    pub bn1: BatchNorm,
+    /// Layer 2.
+    pub fc2: Linear,
+    /// Batch norm after `fc2`.
+    pub bn2: BatchNorm,
+    /// Layer 3.
+    pub fc3: Linear,
+    /// Batch norm after `fc3`.
+    pub bn3: BatchNorm,
+    /// Output layer (linear, no activation).
+    pub fc4: Linear,
+    /// Feature dimension expected.
+    pub feature_dim: usize,
+    /// Flattened action width `2 T`.
+    pub action_dim: usize,
+}
+
+impl Critic {
+    /// `Qbar(feature, tau)`.
+    ///
+    /// # Shapes
+    ///
+    /// - `feature`: `[batch, feature_dim]`
+    /// - `actions`: `[batch, T, 2]` (as the actor outputs it)
+    /// - output: `[batch, 1]`
+    pub fn forward(&self, feature: Tensor<2>, actions: Tensor<3>) -> Tensor<2> {
+        let [batch, f] = feature.dims();
+        debug_assert_eq!(f, self.feature_dim, "critic feature width");
+        let [b, t, two] = actions.dims();
+        debug_assert_eq!(
+            (b, t * two),
+            (batch, self.action_dim),
+            "critic action shape"
+        );
+        let x = Tensor::cat(vec![feature, actions.reshape([batch, self.action_dim])], 1);
+        let x = relu(self.bn0.forward(self.fc0.forward(x)));
+        let x = relu(self.bn1.forward(self.fc1.forward(x)));
+        let x = relu(self.bn2.forward(self.fc2.forward(x)));
+        let x = relu(self.bn3.forward(self.fc3.forward(x)));
+        self.fc4.forward(x)
+    }
+}
+
+/// Two independent critics (TD3's clipped double Q).
+#[derive(Module, Debug)]
+pub struct TwinCritic {
+    /// First critic.
+    pub q1: Critic,
+    /// Second critic.
+    pub q2: Critic,
+}
+
+impl TwinCritic {
+    /// Both estimates.
+    ///
+    /// # Shapes
+    ///
+    /// - `feature`: `[batch, feature_dim]`, `actions`: `[batch, T, 2]`
+    /// - output: two `[batch, 1]`
+    pub fn forward(&self, feature: Tensor<2>, actions: Tensor<3>) -> (Tensor<2>, Tensor<2>) {
+        (
+            self.q1.forward(feature.clone(), actions.clone()),
+            self.q2.forward(feature, actions),
+        )
+    }
+
+    /// The element-wise minimum `min(Q1, Q2)`.
+    ///
+    /// # Shapes
+    ///
+    /// - `feature`: `[batch, feature_dim]`, `actions`: `[batch, T, 2]`
+    /// - output: `[batch, 1]`
+    pub fn min(&self, feature: Tensor<2>, actions: Tensor<3>) -> Tensor<2> {
+        let (q1, q2) = self.forward(feature, actions);
+        q1.min_pair(q2)
+    }
+}
