@@ -123,3 +123,28 @@ pub struct Observation {
     /// Events during the step.
     pub events: Events,
 }
+
+impl Observation {
+    /// An observation with nothing in it: a black `H = size` frame, no depth,
+    /// identity odometry in session 0, no detections, no events, time 0.
+    /// The starting point for hand-built observations (tests, replays).
+    pub fn empty(size: usize) -> Self {
+        Self {
+            time: 0.0,
+            frame: CameraFrame::black(size),
+            depth: DepthScan {
+                azimuths: Vec::new(),
+                ranges: Vec::new(),
+            },
+            odometry: OdometryReading {
+                pose: Pose2::identity(),
+                session: 0,
+            },
+            markers: Vec::new(),
+            pedestrians: Vec::new(),
+            imu: ImuReading::default(),
+            bumper: false,
+            events: Events::default(),
+        }
+    }
+}

@@ -192,31 +192,12 @@ mod tests {
     use super::*;
     use nalgebra::Vector2;
     use selfi_core::constants::TRACK_LENGTH;
-    use selfi_core::{
-        CameraFrame, DepthScan, Events, ImuReading, Observation, OdometryReading, Pose2,
-        pose_from_xyt,
-    };
+    use selfi_core::{CameraFrame, Observation, Pose2, pose_from_xyt};
 
     /// The robot at the origin, the goal 3 m ahead, nothing around.
     fn input() -> ControlInput {
         ControlInput {
-            observation: Observation {
-                time: 0.0,
-                frame: CameraFrame::black(2),
-                depth: DepthScan {
-                    azimuths: vec![],
-                    ranges: vec![],
-                },
-                odometry: OdometryReading {
-                    pose: Pose2::identity(),
-                    session: 0,
-                },
-                markers: vec![],
-                pedestrians: vec![],
-                imu: ImuReading::default(),
-                bumper: false,
-                events: Events::default(),
-            },
+            observation: Observation::empty(2),
             pose: Pose2::identity(),
             current_node: 0,
             goal_index: 1,

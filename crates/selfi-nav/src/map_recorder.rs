@@ -280,7 +280,7 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
     use selfi_core::constants::CONTROL_DT;
-    use selfi_core::{DepthScan, Events, ImuReading, OdometryReading, pose_from_xyt};
+    use selfi_core::pose_from_xyt;
 
     /// Pose at arc length `s` on a 4 m x 4 m square loop starting at the origin.
     fn square_loop(s: f32) -> Pose2 {
@@ -384,23 +384,7 @@ mod tests {
     #[test]
     fn odometry_reboot_during_mapping_is_an_error() {
         let mut rec = MapRecorder::new(MapRecorderConfig::default()).unwrap();
-        let mut obs = Observation {
-            time: 0.0,
-            frame: CameraFrame::black(2),
-            depth: DepthScan {
-                azimuths: vec![],
-                ranges: vec![],
-            },
-            odometry: OdometryReading {
-                pose: Pose2::identity(),
-                session: 0,
-            },
-            markers: vec![],
-            pedestrians: vec![],
-            imu: ImuReading::default(),
-            bumper: false,
-            events: Events::default(),
-        };
+        let mut obs = Observation::empty(2);
         rec.record_observation(&obs, None).unwrap();
         obs.time = 1.0;
         obs.odometry.session = 1;
