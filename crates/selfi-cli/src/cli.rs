@@ -33,6 +33,28 @@ pub enum Command {
     Collect(CollectArgs),
     /// Offline pre-training on a HuRoN-sim dataset: pednet, sacson, pose-only, td3bc.
     Pretrain(PretrainArgs),
+    /// Online training (SELFI or SACSoN fine-tuning) on the simulator, then evaluation laps.
+    Train(TrainArgs),
+    /// Write a small inference copy of a checkpoint (chosen tensor groups, f16 or f32).
+    Export(ExportArgs),
+    /// Linear probe of a policy checkpoint's frozen encoder: distance to the nearest obstacle and pedestrian.
+    Probe(ProbeArgs),
+}
+
+/// `selfi export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// Checkpoint to read (e.g. `runs/sacson/latest.safetensors`).
+    pub checkpoint: PathBuf,
+    /// File to write (atomically; must differ from the input).
+    pub out: PathBuf,
+    /// Tensor groups to keep, comma-separated (default: `encoder,actor`, the
+    /// inference policy; optimizer state is dropped).
+    #[arg(long, default_value = "encoder,actor", value_delimiter = ',')]
+    pub groups: Vec<String>,
+    /// Store half-precision values (half the size; read back as f32).
+    #[arg(long)]
+    pub f16: bool,
 }
 
 /// `selfi pretrain`.
@@ -96,15 +118,27 @@ pub struct RunArgs {
 /// `selfi demo`.
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// Output directory (default: `runs/demo`).
+    /// Output directory (default: `runs/demo`; replaced if it exists).
     #[arg(long, default_value = "runs/demo")]
     pub out: PathBuf,
-    /// Episode seed.
+    /// Seed of every stage (collection, training episode, evaluation episodes).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Overwrite an existing output directory.
-    #[arg(long, default_value_t = true)]
-    pub force: bool,
+    /// Run every stage: collect the default dataset, pre-train PedNet and
+    /// SACSoN (about an hour on 2 cores), instead of starting from the
+    /// shipped PedNet + SACSoN checkpoints.
+    #[arg(long)]
+    pub from_scratch: bool,
+    /// Directory of the shipped checkpoints (default: `assets/demo` of this
+    /// source tree).
+    #[arg(long)]
+    pub assets: Option<PathBuf>,
+    /// SELFI online training laps on env1 (default: 3).
+    #[arg(long, default_value_t = 3)]
+    pub train_laps: usize,
+    /// Evaluation laps before and after (default: 2).
+    #[arg(long, default_value_t = 2)]
+    pub eval_laps: usize,
 }
 
 /// `selfi eval`.
@@ -186,4 +220,65 @@ pub struct CollectArgs {
     /// same configuration; any other non-empty directory is refused.
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// `selfi probe`.
+#[derive(Debug, Args)]
+pub struct ProbeArgs {
+    /// Policy checkpoint whose encoder is probed (e.g. `runs/sacson/latest.safetensors`).
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// Dataset directory (written by `selfi collect`).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Also write the report as JSON to this file (atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Probe at most this many rows, evenly spaced over the dataset (default: all).
+    #[arg(long)]
+    pub rows: Option<std::num::NonZeroUsize>,
+}
+
+/// `selfi train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Built-in scenario (`env1`, `env2`, `env3`) or a path to a TOML/JSON file (default: env1).
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// `selfi` (default) or `sacson-ft`.
+    #[arg(long)]
+    pub method: Option<String>,
+    /// Policy checkpoint to start from (the SACSoN policy from `selfi pretrain --method sacson`).
+    #[arg(long)]
+    pub init: PathBuf,
+    /// PedNet checkpoint for J's pedestrian term (from `selfi pretrain --method pednet`).
+    #[arg(long)]
+    pub pednet: Option<PathBuf>,
+    /// HuRoN-sim dataset for the offline half of each batch (default: online data only).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Training laps (default: 15).
+    #[arg(long)]
+    pub laps: Option<usize>,
+    /// Run seed: episode, exploration noise, batches, critic initialisation (default: 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Run directory (must be new or empty unless --resume).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue the run in --out from its checkpoint, bit-for-bit.
+    #[arg(long)]
+    pub resume: bool,
+    /// TOML file with a full or partial `OnlineConfig`; flags override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Camera preset `tiny`, `cpu` or `paper` (default: the one matching the policy).
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Evaluation laps after training (default: 5).
+    #[arg(long)]
+    pub eval_laps: Option<usize>,
+    /// Skip the counterfactual crowd of the evaluation (no pedestrian-disturbance metric).
+    #[arg(long)]
+    pub no_counterfactual: bool,
 }

@@ -28,6 +28,9 @@ fn main() {
         cli::Command::BenchSim(a) => commands::bench_sim::run(a),
         cli::Command::Collect(a) => commands::collect::run(a),
         cli::Command::Pretrain(a) => commands::pretrain::run(a),
+        cli::Command::Train(a) => commands::train::run(a),
+        cli::Command::Export(a) => commands::export::run(a),
+        cli::Command::Probe(a) => commands::probe::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -121,3 +121,46 @@ fn eval_then_score_print_the_same_table() {
     assert!(score_out.contains(&row), "score:\n{score_out}\nrow:\n{row}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn demo_without_its_shipped_checkpoints_names_them_and_writes_nothing() {
+    let dir = tmp("demo-assets");
+    let assets = dir.join("no-assets");
+    let out = dir.join("demo");
+    let o = selfi()
+        .args(["demo", "--assets"])
+        .arg(&assets)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("sacson-cpu-f16.safetensors") && err.contains("--from-scratch"),
+        "{err}"
+    );
+    assert!(
+        !out.exists(),
+        "the demo wrote {} before failing",
+        out.display()
+    );
+}
+
+#[test]
+fn export_refuses_to_overwrite_its_input() {
+    let dir = tmp("export-self");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("x.safetensors");
+    std::fs::write(&file, b"not a checkpoint").unwrap();
+    let o = selfi()
+        .arg("export")
+        .arg(&file)
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("is the input checkpoint"), "{err}");
+    assert_eq!(std::fs::read(&file).unwrap(), b"not a checkpoint");
+}

@@ -82,8 +82,9 @@ fn reconstruction_on_request_changes_nothing_else() {
     assert_eq!(plain, with_scan);
     assert_eq!(without.steps.len(), 120);
     assert!(without.steps.iter().all(|s| s.3.is_none()));
-    // One range per depth ray (2 H = 32 at the tiny preset), every step.
-    assert!(with.steps.iter().all(|s| s.3 == Some(32)));
+    // One range per reconstruction ray (256, denser than the live 2 H = 32
+    // at the tiny preset), every step.
+    assert!(with.steps.iter().all(|s| s.3 == Some(256)));
     for (a, b) in without.steps.iter().zip(&with.steps) {
         assert_eq!((a.0, &a.1, &a.2), (b.0, &b.1, &b.2), "step {}", a.0);
     }

@@ -180,11 +180,24 @@ pub struct StoredTensor {
     pub param_id: Option<u64>,
 }
 
+/// How tensor values are stored on disk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StorageDtype {
+    /// IEEE single precision, exact (default; training checkpoints).
+    #[default]
+    F32,
+    /// IEEE half precision: half the size, for shipped inference weights
+    /// (`selfi export --f16`); values are rounded to nearest, and read back as
+    /// `f32`.
+    F16,
+}
+
 /// Collects modules and tensors, then writes one checkpoint atomically.
 #[derive(Debug, Clone)]
 pub struct CheckpointWriter {
     meta: CheckpointMeta,
     tensors: BTreeMap<String, StoredTensor>,
+    dtype: StorageDtype,
 }
 
 impl CheckpointWriter {
@@ -193,7 +206,14 @@ impl CheckpointWriter {
         Self {
             meta,
             tensors: BTreeMap::new(),
+            dtype: StorageDtype::F32,
         }
+    }
+
+    /// Stores the values as `dtype` (default [`StorageDtype::F32`]).
+    pub fn with_dtype(mut self, dtype: StorageDtype) -> Self {
+        self.dtype = dtype;
+        self
     }
 
     /// Adds every float tensor of `module` (parameters and batch-norm running
@@ -253,10 +273,21 @@ impl CheckpointWriter {
             .tensors
             .iter()
             .map(|(name, t)| {
-                let raw: Vec<u8> = t.values.iter().flat_map(|v| v.to_le_bytes()).collect();
+                let raw: Vec<u8> = match self.dtype {
+                    StorageDtype::F32 => t.values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+                    StorageDtype::F16 => t
+                        .values
+                        .iter()
+                        .flat_map(|v| half::f16::from_f32(*v).to_le_bytes())
+                        .collect(),
+                };
                 (name.clone(), t.shape.clone(), raw)
             })
             .collect();
+        let dtype = match self.dtype {
+            StorageDtype::F32 => Dtype::F32,
+            StorageDtype::F16 => Dtype::F16,
+        };
         let mut meta = self.meta.to_map();
         let ids: BTreeMap<&str, String> = self
             .tensors
@@ -277,7 +308,7 @@ impl CheckpointWriter {
         let views = bytes
             .iter()
             .map(|(name, shape, raw)| {
-                TensorView::new(Dtype::F32, shape.clone(), raw).map(|v| (name.clone(), v))
+                TensorView::new(dtype, shape.clone(), raw).map(|v| (name.clone(), v))
             })
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| LearnError::InvalidConfig(format!("checkpoint tensor: {e}")))?;
@@ -356,17 +387,23 @@ impl Checkpoint {
         }
         let mut tensors = BTreeMap::new();
         for (name, view) in named {
-            if view.dtype() != Dtype::F32 {
-                return Err(corrupt(format!(
-                    "tensor `{name}` is {:?}, expected F32",
-                    view.dtype()
-                )));
-            }
-            let values = view
-                .data()
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect();
+            let values = match view.dtype() {
+                Dtype::F32 => view
+                    .data()
+                    .chunks_exact(4)
+                    .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                    .collect(),
+                Dtype::F16 => view
+                    .data()
+                    .chunks_exact(2)
+                    .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
+                    .collect(),
+                other => {
+                    return Err(corrupt(format!(
+                        "tensor `{name}` is {other:?}, expected F32 or F16"
+                    )));
+                }
+            };
             let param_id = ids.get(&name).and_then(|s| s.parse().ok());
             tensors.insert(
                 name,
@@ -402,6 +439,49 @@ impl Checkpoint {
     /// All tensor names, sorted.
     pub fn tensor_names(&self) -> Vec<&str> {
         self.tensors.keys().map(String::as_str).collect()
+    }
+
+    /// A writer with this checkpoint's header and the tensors under the
+    /// `groups` prefixes only (e.g. `["encoder", "actor"]` drops optimizer
+    /// state), stored as `dtype`: how `selfi export` makes a small inference
+    /// checkpoint.
+    ///
+    /// # Errors
+    ///
+    /// [`LearnError::InvalidConfig`] naming a group that has no tensor.
+    pub fn export(
+        &self,
+        groups: &[&str],
+        dtype: StorageDtype,
+    ) -> Result<CheckpointWriter, LearnError> {
+        if let Some(missing) = groups.iter().find(|g| !self.has_group(g)) {
+            return Err(LearnError::InvalidConfig(format!(
+                "checkpoint {} has no tensors under `{missing}.` (it has: {})",
+                self.path.display(),
+                self.groups().join(", ")
+            )));
+        }
+        let mut writer = CheckpointWriter::new(self.meta.clone()).with_dtype(dtype);
+        for (name, tensor) in &self.tensors {
+            if groups
+                .iter()
+                .any(|g| name.strip_prefix(g).is_some_and(|r| r.starts_with('.')))
+            {
+                writer.tensors.insert(name.clone(), tensor.clone());
+            }
+        }
+        Ok(writer)
+    }
+
+    /// The distinct first components of the tensor names (`actor`, `encoder`, ...).
+    pub fn groups(&self) -> Vec<&str> {
+        let mut groups: Vec<&str> = self
+            .tensors
+            .keys()
+            .filter_map(|k| k.split('.').next())
+            .collect();
+        groups.dedup();
+        groups
     }
 
     /// Whether any tensor lives under `prefix.`.

@@ -17,6 +17,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::actor::ActorOutput;
+use crate::learn_error::LearnError;
+use crate::online::{
+    Method, Selfi, SelfiConfig, SyntheticShape, Transition, TransitionSource, synthetic_transitions,
+};
+use crate::pednet::PedNetConfig;
 use crate::policy::PolicyConfig;
 use crate::presets::NetworkPreset;
 
@@ -253,4 +258,119 @@ pub fn run_learn_bench(bench: &LearnBenchConfig, device: &Device) -> LearnBenchR
             })
             .collect(),
     }
+}
+
+/// Timing of SELFI updates ([`measure_selfi_updates`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelfiUpdateBench {
+    /// Network preset.
+    pub preset: NetworkPreset,
+    /// Transitions per update (76).
+    pub batch: usize,
+    /// Timed updates (after two untimed warm-up updates).
+    pub updates: usize,
+    /// Wall time of the timed updates (s).
+    pub seconds: f64,
+}
+
+impl SelfiUpdateBench {
+    /// Updates per second (critic steps and every-2nd actor steps averaged).
+    pub fn updates_per_s(&self) -> f64 {
+        self.updates as f64 / self.seconds
+    }
+}
+
+impl fmt::Display for SelfiUpdateBench {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "SELFI update, preset {}, batch {}: {:.1} updates/s ({:.1} ms/update, {} updates)",
+            self.preset,
+            self.batch,
+            self.updates_per_s(),
+            1000.0 * self.seconds / self.updates.max(1) as f64,
+            self.updates
+        )
+    }
+}
+
+/// A SELFI method and one batch of 76 cached-feature transitions with a
+/// realistic `J`, for timing updates on `device` (the benchmark of SPEC S14).
+///
+/// # Shapes (the `cpu` preset; another preset changes `F` and the widths)
+///
+/// - Batch `B = 76` ([`crate::online::SelfiConfig`] default 38 online + 38
+///   offline), features `F = 256` cached (no encoder), previous action `[B, 2]`,
+///   robot radius `[B, 1]` = 0.5, executed plan `tau_t` `[B, 8, 2]`, reward
+///   `[B]`, not-terminated `[B]`.
+/// - Actor: `F + 3 = 259 -> 128 -> 64 -> 16` (`Linear, BatchNorm1d, ReLU` twice,
+///   then `Linear, tanh` scaled to `v in [0, 0.5]` m/s, `omega in [-1, 1]`
+///   rad/s), output `[B, 8, 2]`; a target copy.
+/// - Twin critics on `feature ‖ tau`: `F + 16 = 272 -> 256 -> 256 -> 128 -> 64
+///   -> 1` (`Linear, BatchNorm1d, ReLU` four times, last `Linear`); target copies.
+///   Online networks in train mode (batch statistics), targets in eval mode.
+/// - `J_sacson` with the default weights (pose 1, geometry 10, pedestrian 1,
+///   regularization 1, discount 1; `crate::objective`): unicycle with
+///   `dt = 1/3` s and 3 sub-steps -> 8 virtual poses per sample; point cloud
+///   `P = 256` points per sample (the dataset's `CLOUD_CAPACITY`, a full live
+///   cloud), `K = 8` pedestrians per sample (`TRACK_CAPACITY`), tracks of 8
+///   positions, robot past of 8 poses.
+/// - PedNet (frozen, no batch norm), run twice per pedestrian (with the plan
+///   and with the robot removed) on `N = B K = 608` rows: encoder `40 -> 64 ->
+///   64 -> 32` (ReLU, ReLU, linear) on `ped_past (8 x 2) ‖ robot_past (8 x
+///   3)`; decoder `32 + 24 + 1 = 57 -> 64 -> 64 -> 16` (ReLU, ReLU, `1.5 tanh`)
+///   on `code ‖ robot_future (8 x 3) ‖ present`, velocities integrated with
+///   `dt = 1/3` s.
+/// - One update: target actor + two target critics forward (no grad), twin
+///   critic forward + backward + Adam (lr 1e-4); every 2nd update also actor
+///   forward, `J` and `Qbar_1` forward, backward through both to the actor,
+///   Adam (lr 1e-4) and Polyak updates (rate 0.005) of the four targets.
+///
+/// # Errors
+///
+/// [`LearnError::InvalidConfig`] if the preset's networks cannot be built.
+pub fn selfi_update_setup(
+    preset: NetworkPreset,
+    device: &Device,
+) -> Result<(Selfi, Vec<Transition>), LearnError> {
+    let plain = device.clone().without_autodiff();
+    let policy_config = PolicyConfig::from_preset(preset, ActorOutput::Sequence);
+    let actor = policy_config.init_seeded(&plain, 5).actor;
+    let pednet = PedNetConfig::default()
+        .init(&plain, 6)
+        .map_err(|e| LearnError::InvalidConfig(format!("PedNet: {e}")))?;
+    let config = SelfiConfig::default();
+    let batch = config.batch_size();
+    let selfi = Selfi::new(config, &policy_config, &actor, Some(pednet), device)?;
+    let shape = SyntheticShape::dataset(policy_config.actor.feature_dim);
+    let transitions = synthetic_transitions(batch, shape, TransitionSource::Online, 7);
+    Ok((selfi, transitions))
+}
+
+/// Times `updates` SELFI updates of [`selfi_update_setup`] on `device`, after
+/// two untimed warm-up updates (one critic-only, one with the actor step).
+///
+/// # Errors
+///
+/// As [`selfi_update_setup`] and [`Method::update`].
+pub fn measure_selfi_updates(
+    preset: NetworkPreset,
+    updates: usize,
+    device: &Device,
+) -> Result<SelfiUpdateBench, LearnError> {
+    let (mut selfi, transitions) = selfi_update_setup(preset, device)?;
+    let batch: Vec<&Transition> = transitions.iter().collect();
+    for _ in 0..2 {
+        selfi.update(&batch)?;
+    }
+    let start = Instant::now();
+    for _ in 0..updates {
+        selfi.update(&batch)?;
+    }
+    Ok(SelfiUpdateBench {
+        preset,
+        batch: batch.len(),
+        updates,
+        seconds: start.elapsed().as_secs_f64(),
+    })
 }

@@ -5,17 +5,25 @@
 //! the current robot frame:
 //!
 //! ```text
-//! code = MLP_enc([ped_past (8 x 2) ‖ robot_past (8 x 3)])          -> 32
-//! vel  = v_max * tanh(MLP_dec([code ‖ robot_future (8 x 3)]))      -> 8 x 2
-//! p_{t+j} = p_t + dt * sum_{i<=j} vel_i                            (j = 1..8)
+//! code = MLP_enc([ped_past (8 x 2) ‖ robot_past (8 x 3)])                -> 32
+//! vel  = v_max * tanh(MLP_dec([code ‖ robot_future (8 x 3) ‖ present]))  -> 8 x 2
+//! p_{t+j} = p_t + dt * sum_{i<=j} vel_i                                  (j = 1..8)
 //! ```
 //!
 //! `p_t` is the newest slot of the track (for a track that missed the current
 //! step the padding holds its last seen position, see
 //! [`selfi_nav::pedestrian_tracks`]). Both MLPs have two hidden ReLU layers;
 //! the code is linear. Velocities are bounded to `max_speed` (1.5 m/s), so a
-//! prediction can never jump. The counterfactual "robot removed" prediction of
-//! `r^ped` passes an all-zero `robot_future`.
+//! prediction can never jump.
+//!
+//! `present` is `1` when `robot_future` is the robot's plan and `0` when the
+//! robot's future is removed (then `robot_future` is all zeros). The flag is
+//! what tells "no robot" apart from "the robot stands still at its current
+//! pose": without it, the counterfactual of `r^ped` (an all-zero future)
+//! would be exactly the prediction for a stopped robot, and the perturbation
+//! term would reward stopping. Training drops the future (flag `0`) for a
+//! fraction of the samples, so the flag-`0` prediction is the pedestrian's
+//! average behaviour (see [`crate::pretrain`]'s PedNet dropout).
 
 use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
@@ -89,7 +97,7 @@ impl PedNetConfig {
     pub fn init(&self, device: &Device, seed: u64) -> Result<PedNet, ObjectiveError> {
         self.validate()?;
         let h = self.hidden_size;
-        let decoder_input = self.code_size + HORIZON * 3;
+        let decoder_input = self.code_size + HORIZON * 3 + 1;
         let net = PedNet {
             encoder_1: LinearConfig::new(PEDNET_ENCODER_INPUT, h).init(device),
             encoder_2: LinearConfig::new(h, h).init(device),
@@ -113,7 +121,7 @@ pub struct PedNet {
     pub encoder_2: Linear,
     /// Encoder output: `hidden -> code` (linear).
     pub encoder_code: Linear,
-    /// Decoder layer 1: `code + 24 -> hidden`, ReLU.
+    /// Decoder layer 1: `code + 24 + 1 -> hidden`, ReLU.
     pub decoder_1: Linear,
     /// Decoder layer 2: `hidden -> hidden`, ReLU.
     pub decoder_2: Linear,
@@ -147,15 +155,15 @@ impl PedNet {
         self.encoder_code.forward(x)
     }
 
-    /// Predicted pedestrian positions at `t+1..t+8`.
+    /// Predicted pedestrian positions at `t+1..t+8` given the robot's
+    /// planned future (`present = 1` for every row).
     ///
     /// # Shapes
     ///
     /// - `ped_past`: `[N, 8, 2]` pedestrian positions `t-7..t` (m), current
     ///   robot frame, oldest first.
     /// - `robot_past`: `[N, 8, 3]` robot poses `t-7..t` `(x, y, theta)` (m, rad).
-    /// - `robot_future`: `[N, 8, 3]` planned robot poses `t+1..t+8`, or zeros
-    ///   for the counterfactual without the robot.
+    /// - `robot_future`: `[N, 8, 3]` planned robot poses `t+1..t+8`.
     /// - returns: `[N, 8, 2]` positions (m), current robot frame.
     ///
     /// Shapes are debug-asserted; use [`PedNet::check_inputs`] first where
@@ -166,15 +174,54 @@ impl PedNet {
         robot_past: Tensor<3>,
         robot_future: Tensor<3>,
     ) -> Tensor<3> {
+        let n = ped_past.dims()[0];
+        let present = Tensor::<2>::ones([n, 1], &ped_past.device());
+        self.forward_with_presence(ped_past, robot_past, robot_future, present)
+    }
+
+    /// Predicted positions without the robot's future: `robot_future` all
+    /// zeros and `present = 0` (the counterfactual of `r^ped`).
+    ///
+    /// # Shapes
+    ///
+    /// As [`PedNet::forward`] without `robot_future`.
+    pub fn forward_without_robot(&self, ped_past: Tensor<3>, robot_past: Tensor<3>) -> Tensor<3> {
+        let n = ped_past.dims()[0];
+        let device = ped_past.device();
+        self.forward_with_presence(
+            ped_past,
+            robot_past,
+            Tensor::zeros([n, HORIZON, 3], &device),
+            Tensor::zeros([n, 1], &device),
+        )
+    }
+
+    /// Predicted positions with a per-row presence flag.
+    ///
+    /// # Shapes
+    ///
+    /// As [`PedNet::forward`], plus `present`: `[N, 1]`, `1.0` where
+    /// `robot_future` is the plan, `0.0` where it is removed (zeros).
+    pub fn forward_with_presence(
+        &self,
+        ped_past: Tensor<3>,
+        robot_past: Tensor<3>,
+        robot_future: Tensor<3>,
+        present: Tensor<2>,
+    ) -> Tensor<3> {
         debug_assert!(
             Self::check_inputs(&ped_past, &robot_past, &robot_future).is_ok(),
             "PedNet::forward: {:?}",
             Self::check_inputs(&ped_past, &robot_past, &robot_future)
         );
         let n = ped_past.dims()[0];
+        debug_assert_eq!(present.dims(), [n, 1], "PedNet::forward: present");
         let last = ped_past.clone().narrow(1, TRACK_LENGTH - 1, 1);
         let code = self.encode(ped_past, robot_past);
-        let input = Tensor::cat(vec![code, robot_future.reshape([n, HORIZON * 3])], 1);
+        let input = Tensor::cat(
+            vec![code, robot_future.reshape([n, HORIZON * 3]), present],
+            1,
+        );
         let x = relu(self.decoder_1.forward(input));
         let x = relu(self.decoder_2.forward(x));
         let velocity = self

@@ -64,8 +64,8 @@ impl PedestrianPredictor for PedNetPredictor {
     /// `robot_past` should hold the 8 poses `t-7..t`; a shorter history is
     /// padded with its oldest pose in front (as the track buffer does), a
     /// longer one uses its last 8. `robot_future` should hold the 8 planned
-    /// poses; a shorter plan holds its last pose, and an empty one is the
-    /// zeroed "robot removed" future.
+    /// poses; a shorter plan holds its last pose, and an empty one means the
+    /// robot's future is removed (presence flag `0`).
     fn predict(
         &self,
         tracks: &[PedestrianTrack],
@@ -87,10 +87,12 @@ impl PedestrianPredictor for PedNetPredictor {
             rf.extend(future.iter().flatten());
         }
         let d = &self.device;
-        let out = self.net.forward(
+        let present = if robot_future.is_empty() { 0.0 } else { 1.0 };
+        let out = self.net.forward_with_presence(
             Tensor::from_data(TensorData::new(ped, [n, TRACK_LENGTH, 2]), d),
             Tensor::from_data(TensorData::new(rp, [n, TRACK_LENGTH, 3]), d),
             Tensor::from_data(TensorData::new(rf, [n, HORIZON, 3]), d),
+            Tensor::full([n, 1], present, d),
         );
         let values = out
             .try_into_vec_as::<f32>()

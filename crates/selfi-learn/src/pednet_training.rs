@@ -16,7 +16,7 @@
 use std::collections::BTreeSet;
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
 use nalgebra::Vector2;
 use rand::seq::SliceRandom;
@@ -47,8 +47,12 @@ pub struct PedNetSample {
     pub ped_past_valid: [bool; TRACK_LENGTH],
     /// Robot poses `t-7..t` `(x, y, theta)`, oldest first.
     pub robot_past: [[f32; 3]; TRACK_LENGTH],
-    /// Robot poses `t+1..t+8` actually driven.
+    /// Robot poses `t+1..t+8` actually driven (all zeros when `robot_removed`).
     pub robot_future: [[f32; 3]; HORIZON],
+    /// The robot's future is withheld from PedNet (presence flag `0`, see
+    /// [`crate::pednet`]); the target is unchanged. Default `false`.
+    #[serde(default)]
+    pub robot_removed: bool,
     /// True pedestrian positions `t+1..t+8` (the target).
     pub ped_future: [[f32; 2]; HORIZON],
     /// Whether the pedestrian was near the robot (see
@@ -112,6 +116,7 @@ impl PedNetSample {
 /// # Shapes
 ///
 /// `ped_past [N, 8, 2]`, `robot_past [N, 8, 3]`, `robot_future [N, 8, 3]`,
+/// `present [N, 1]` (`0.0` where the robot's future is removed),
 /// `ped_future [N, 8, 2]`, `near_robot [N]` (`1.0` near, `0.0` not).
 #[derive(Debug, Clone)]
 pub struct PedNetBatch {
@@ -121,6 +126,8 @@ pub struct PedNetBatch {
     pub robot_past: Tensor<3>,
     /// `[N, 8, 3]` robot futures.
     pub robot_future: Tensor<3>,
+    /// `[N, 1]` robot presence flags.
+    pub present: Tensor<2>,
     /// `[N, 8, 2]` true pedestrian futures.
     pub ped_future: Tensor<3>,
     /// `[N]` near-robot flags as `0.0` / `1.0`.
@@ -138,7 +145,9 @@ impl PedNetBatch {
         let mut rf = Vec::<f32>::new();
         let mut pf = Vec::<f32>::new();
         let mut near = Vec::new();
+        let mut present = Vec::new();
         for s in samples {
+            present.push(if s.robot_removed { 0.0f32 } else { 1.0 });
             ped.extend(s.ped_past.as_flattened());
             rp.extend(s.robot_past.as_flattened());
             rf.extend(s.robot_future.as_flattened());
@@ -150,6 +159,7 @@ impl PedNetBatch {
             ped_past: Tensor::from_data(TensorData::new(ped, [n, TRACK_LENGTH, 2]), device),
             robot_past: Tensor::from_data(TensorData::new(rp, [n, TRACK_LENGTH, 3]), device),
             robot_future: Tensor::from_data(TensorData::new(rf, [n, HORIZON, 3]), device),
+            present: Tensor::from_data(TensorData::new(present, [n, 1]), device),
             ped_future: Tensor::from_data(TensorData::new(pf, [n, HORIZON, 2]), device),
             near_robot: Tensor::from_data(TensorData::new(near, [n]), device),
         }
@@ -290,7 +300,12 @@ pub fn evaluate_pednet(
     for chunk in samples.chunks(EVALUATION_CHUNK) {
         let batch = PedNetBatch::from_samples(chunk, &device);
         let predicted = net
-            .forward(batch.ped_past, batch.robot_past, batch.robot_future)
+            .forward_with_presence(
+                batch.ped_past,
+                batch.robot_past,
+                batch.robot_future,
+                batch.present,
+            )
             .try_into_vec_as::<f32>()
             .unwrap_or_default();
         for (i, s) in chunk.iter().enumerate() {
@@ -357,7 +372,7 @@ fn check_finite(samples: &[PedNetSample]) -> Result<(), ObjectiveError> {
 pub struct PedNetTrainer {
     config: PedNetTrainingConfig,
     net: PedNet,
-    optimizer: burn::optim::ModuleOptimizer,
+    optimizer: ModuleOptimizer,
     rng: ChaCha8Rng,
     train: Vec<PedNetSample>,
     device: Device,
@@ -413,9 +428,12 @@ impl PedNetTrainer {
             .map(|_| &self.train[self.rng.random_range(0..self.train.len())])
             .collect();
         let batch = PedNetBatch::from_samples(picks, &self.device);
-        let predicted = self
-            .net
-            .forward(batch.ped_past, batch.robot_past, batch.robot_future);
+        let predicted = self.net.forward_with_presence(
+            batch.ped_past,
+            batch.robot_past,
+            batch.robot_future,
+            batch.present,
+        );
         let n = batch.near_robot.dims()[0];
         let per_sample = (predicted - batch.ped_future)
             .square()
@@ -439,6 +457,36 @@ impl PedNetTrainer {
     /// Optimiser steps taken so far.
     pub fn steps_done(&self) -> usize {
         self.steps_done
+    }
+
+    /// Adam's state (moments and step counts per parameter), for checkpoints.
+    pub fn optimizer(&self) -> &ModuleOptimizer {
+        &self.optimizer
+    }
+
+    /// Words the batch RNG has produced so far. The RNG is ChaCha8 seeded
+    /// from `config.seed`, stream 2, so this position is its whole state.
+    pub fn batch_rng_word_pos(&self) -> u128 {
+        self.rng.get_word_pos()
+    }
+
+    /// Continues from a saved state: the network `net` (this trainer's
+    /// architecture on its autodiff device, e.g. a checkpoint loaded into a
+    /// clone of [`PedNetTrainer::net`]), Adam's state, the steps done and the
+    /// batch RNG position ([`PedNetTrainer::batch_rng_word_pos`]). With the
+    /// same config and training split, the next [`PedNetTrainer::step`]s are
+    /// bit-for-bit those of the run that saved the state.
+    pub fn restore(
+        &mut self,
+        net: PedNet,
+        optimizer: ModuleOptimizer,
+        steps_done: usize,
+        batch_rng_word_pos: u128,
+    ) {
+        self.net = net;
+        self.optimizer = optimizer;
+        self.steps_done = steps_done;
+        self.rng.set_word_pos(batch_rng_word_pos);
     }
 
     /// The network being trained (on the autodiff device).
@@ -469,9 +517,26 @@ pub struct PedNetTrainingReport {
 
 /// Split `samples` by episode, train PedNet for `config.steps` steps and
 /// evaluate it on the held-out split. Returns the inference network.
+///
+/// No sample of the training split has its robot future removed, so the
+/// presence flag `0` is never trained: use
+/// [`train_pednet_with_dropout`] when the counterfactual of `r^ped` matters.
 pub fn train_pednet(
     samples: &[PedNetSample],
     config: &PedNetTrainingConfig,
+    device: &Device,
+) -> Result<(PedNet, PedNetTrainingReport), ObjectiveError> {
+    train_pednet_with_dropout(samples, config, 0.0, device)
+}
+
+/// [`train_pednet`] with `dropout` of the training split copied with the
+/// robot's future removed (as `selfi pretrain --method pednet` does, see
+/// [`crate::pretrain::with_robot_future_dropout`]; seeded by `config.seed`).
+/// The held-out split is evaluated as recorded.
+pub fn train_pednet_with_dropout(
+    samples: &[PedNetSample],
+    config: &PedNetTrainingConfig,
+    dropout: f32,
     device: &Device,
 ) -> Result<(PedNet, PedNetTrainingReport), ObjectiveError> {
     config.validate()?;
@@ -484,7 +549,11 @@ pub fn train_pednet(
             found: samples.len(),
         });
     }
-    let train_samples: Vec<PedNetSample> = train.iter().map(|&i| samples[i]).collect();
+    let train_samples = crate::pretrain::with_robot_future_dropout(
+        train.iter().map(|&i| samples[i]).collect(),
+        dropout,
+        config.seed,
+    );
     let held_out: Vec<PedNetSample> = validation.iter().map(|&i| samples[i]).collect();
     let mut trainer = PedNetTrainer::new(*config, train_samples, device)?;
     let losses: Vec<f32> = (0..config.steps).map(|_| trainer.step()).collect();

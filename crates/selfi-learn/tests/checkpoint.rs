@@ -267,3 +267,61 @@ print(meta["preset"], meta["input_size"], actor["fc0.weight"].shape[0], actor["f
     assert_eq!(fields[4].parse::<f32>().unwrap(), w[0]);
     assert_eq!(fields[5], "32");
 }
+
+#[test]
+fn f16_export_keeps_the_chosen_groups_and_loads_close_to_f32() {
+    let dir = temp_dir("export");
+    let full = dir.join("full.safetensors");
+    let small = dir.join("small.safetensors");
+    let (policy, config) = trained_policy(ActorOutput::Sequence);
+    let meta = config.checkpoint_meta("sacson");
+    let mut writer = selfi_learn::CheckpointWriter::new(meta.clone());
+    writer
+        .add_module("encoder", &policy.encoder)
+        .add_module("actor", &policy.actor)
+        .add_tensor("optimizer.step", vec![1], vec![7.0]);
+    writer.write(&full).unwrap();
+    let ckpt = Checkpoint::read(&full).unwrap();
+    assert_eq!(ckpt.groups(), vec!["actor", "encoder", "optimizer"]);
+    ckpt.export(&["encoder", "actor"], selfi_learn::StorageDtype::F16)
+        .unwrap()
+        .write(&small)
+        .unwrap();
+    let exported = Checkpoint::read(&small).unwrap();
+    assert_eq!(exported.meta(), &meta);
+    assert_eq!(exported.groups(), vec!["actor", "encoder"]);
+    // Half the bytes of the kept tensors (plus the header).
+    let len = |p: &PathBuf| std::fs::metadata(p).unwrap().len() as f64;
+    assert!(
+        len(&small) < 0.6 * len(&full),
+        "{} vs {}",
+        len(&small),
+        len(&full)
+    );
+    // Values round to f16: within its relative precision (2^-11) of the original.
+    for name in exported.tensor_names() {
+        let a = &ckpt.tensor(name).unwrap().values;
+        let b = &exported.tensor(name).unwrap().values;
+        for (x, y) in a.iter().zip(b) {
+            assert!((x - y).abs() <= x.abs() * 1e-3 + 1e-7, "{name}: {x} vs {y}");
+        }
+    }
+    let (loaded, _) = Policy::load(&small, &cpu_device()).unwrap();
+    let to_f32 = |v: Vec<u32>| v.into_iter().map(f32::from_bits).collect::<Vec<_>>();
+    let (x, y) = (to_f32(outputs(&policy, 16)), to_f32(outputs(&loaded, 16)));
+    let worst = x
+        .iter()
+        .zip(&y)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f32::max);
+    assert!(worst < 0.02, "f16 weights change the actions by {worst}");
+    // Asking for a group that does not exist names what there is.
+    let err = ckpt
+        .export(&["critic"], selfi_learn::StorageDtype::F16)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("`critic.`") && err.contains("actor, encoder, optimizer"),
+        "{err}"
+    );
+}

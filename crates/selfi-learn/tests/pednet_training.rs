@@ -15,7 +15,9 @@ use selfi_learn::cpu_device;
 use selfi_learn::objective::{
     ObjectiveError, ObjectiveInputs, ObjectiveSample, SacsonObjective, SacsonObjectiveConfig,
 };
-use selfi_learn::pednet_training::{PedNetSample, PedNetTrainingConfig, train_pednet};
+use selfi_learn::pednet_training::{
+    PedNetSample, PedNetTrainingConfig, train_pednet, train_pednet_with_dropout,
+};
 use selfi_nav::UnicycleModel;
 
 /// Radius within which pedestrians react to the robot's future position (m).
@@ -70,6 +72,7 @@ fn synthetic_sample(rng: &mut ChaCha8Rng, episode: u64) -> PedNetSample {
         ped_past_valid: [true; 8],
         robot_past,
         robot_future,
+        robot_removed: false,
         ped_future,
         near_robot: false,
     }
@@ -92,7 +95,9 @@ fn pednet_learns_the_reaction_and_beats_constant_velocity_near_the_robot() {
         ..PedNetTrainingConfig::default()
     };
     let device = cpu_device();
-    let (net, report) = train_pednet(&samples, &config, &device).unwrap();
+    // 25 % of the training samples also seen with the robot removed, as
+    // `selfi pretrain --method pednet` trains it.
+    let (net, report) = train_pednet_with_dropout(&samples, &config, 0.25, &device).unwrap();
     let head: f32 = report.losses[..50].iter().sum::<f32>() / 50.0;
     let tail: f32 = report.losses[report.losses.len() - 50..]
         .iter()
@@ -123,6 +128,7 @@ fn pednet_learns_the_reaction_and_beats_constant_velocity_near_the_robot() {
     // into a pedestrian's way perturbs it; the same pedestrian far away is
     // left alone.
     let objective = SacsonObjective::new(SacsonObjectiveConfig {
+        pedestrian_weight: 1.0,
         pedestrian: selfi_learn::objective::PedestrianRewardConfig {
             intrusion_weight: 0.0,
             ..Default::default()

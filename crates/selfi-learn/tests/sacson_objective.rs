@@ -148,11 +148,14 @@ fn intimate_distance_hinge_by_hand_and_zero_when_far() {
     };
     let inputs = ObjectiveInputs::from_samples(&[near, far], &device).unwrap();
     // 0.3 m/s: positions x = 0.1 t, distances 0.7, 0.6, ..., 0.0 to the
-    // standing pedestrian: hinges (1 - d)^2 = 0.09 + 0.16 + ... + 1.0 = 3.8.
+    // standing pedestrian: hinges (1 - d)^2 = 0.09 + 0.16 + ... + 1.0 = 3.8,
+    // times the intrusion weight 10 and the term weight.
     let plan = Tensor::cat(vec![tau(&[(0.3, 0.0); 8], &device); 2], 0);
     let j = objective.evaluate(plan, &inputs, Some(&pednet)).unwrap();
     let ped = j.pedestrian.try_into_vec_as::<f32>().unwrap();
-    assert!((ped[0] + 10.0 * 3.8).abs() < 1e-2, "{ped:?}");
+    let w = objective.config().pedestrian_weight;
+    assert_eq!(w, 0.25, "the default pedestrian weight");
+    assert!((ped[0] + w * 10.0 * 3.8).abs() < 1e-2, "{ped:?}");
     assert_eq!(ped[1], 0.0);
 }
 

@@ -15,9 +15,13 @@ use crate::objective::unicycle::validate_unicycle;
 /// + w_ped r^ped_t + w_reg r^reg_t)`.
 ///
 /// The defaults balance the terms for the robot's speeds (0.5 m/s, 1 rad/s):
-/// one step 0.25 m inside an obstacle (`10 * 0.25^2 = 0.6`) or a pedestrian's
-/// intimate distance (`10 * 0.25^2 = 0.6`) costs more than arriving 0.5 m short
-/// of the goal (`0.5`), and a full-speed jump of `v` (`0.25`) less.
+/// one step 0.25 m inside an obstacle (`10 * 0.25^2 = 0.6`) costs more than
+/// arriving 0.5 m short of the goal (`0.5`), and a full-speed jump of `v`
+/// (`0.25`) less. The pedestrian term sums over up to 8 tracked pedestrians
+/// and 8 steps; at weight 1 it was 2x the pose term on the default dataset
+/// and pre-training stopped improving goal reaching (measured, see
+/// docs/design-choices.md), so its weight is `0.25`: a step 0.25 m inside a
+/// pedestrian's intimate distance costs `0.25 * 10 * 0.25^2 = 0.16`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SacsonObjectiveConfig {
@@ -29,7 +33,7 @@ pub struct SacsonObjectiveConfig {
     pub pose_weight: f32,
     /// Weight of `r^geom` (default: `10.0`).
     pub geometry_weight: f32,
-    /// Weight of `r^ped` (default: `1.0`; its two parts are weighted in
+    /// Weight of `r^ped` (default: `0.25`; its two parts are weighted in
     /// [`PedestrianRewardConfig`]).
     pub pedestrian_weight: f32,
     /// Weight of `r^reg` (default: `1.0`; its parts are weighted in
@@ -54,7 +58,7 @@ impl Default for SacsonObjectiveConfig {
             gamma: 1.0,
             pose_weight: 1.0,
             geometry_weight: 10.0,
-            pedestrian_weight: 1.0,
+            pedestrian_weight: 0.25,
             regularization_weight: 1.0,
             unicycle: UnicycleConfig::default(),
             pose: PoseRewardConfig::default(),

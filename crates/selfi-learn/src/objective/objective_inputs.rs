@@ -135,7 +135,7 @@ impl ObjectiveInputs {
 }
 
 /// The objective's inputs for one state, host side (robot frame, m, rad).
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ObjectiveSample {
     /// Local goal pose `(x, y, theta)`.
     pub goal_pose: [f32; 3],

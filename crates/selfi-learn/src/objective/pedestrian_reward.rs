@@ -78,7 +78,7 @@ impl PedestrianRewardConfig {
 pub struct CounterfactualPrediction {
     /// With the robot's plan, `[B, K, 8, 2]` (m, robot frame).
     pub with_plan: Tensor<4>,
-    /// With the robot's future zeroed, `[B, K, 8, 2]`.
+    /// With the robot's future removed (presence flag `0`), `[B, K, 8, 2]`.
     pub without_robot: Tensor<4>,
 }
 
@@ -105,10 +105,18 @@ pub fn counterfactual_prediction(
     let plan = per_ped(virtual_poses);
     let past = per_ped(robot_past);
     let ped = ped_past.reshape([rows, TRACK_LENGTH, 2]);
+    let device = plan.device();
     let futures = Tensor::cat(vec![plan.clone(), plan.zeros_like()], 0);
+    let present = Tensor::cat(
+        vec![
+            Tensor::<2>::ones([rows, 1], &device),
+            Tensor::<2>::zeros([rows, 1], &device),
+        ],
+        0,
+    );
     let pasts = Tensor::cat(vec![past.clone(), past], 0);
     let peds_twice = Tensor::cat(vec![ped.clone(), ped], 0);
-    let predicted = pednet.forward(peds_twice, pasts, futures);
+    let predicted = pednet.forward_with_presence(peds_twice, pasts, futures, present);
     let with_plan = predicted
         .clone()
         .narrow(0, 0, rows)

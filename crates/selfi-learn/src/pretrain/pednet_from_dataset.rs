@@ -80,6 +80,7 @@ pub fn pednet_samples(data: &LoadedDataset) -> Vec<PedNetSample> {
                         ped_past_valid: *valid,
                         robot_past,
                         robot_future,
+                        robot_removed: false,
                         ped_future,
                         near_robot: false,
                     }
@@ -94,11 +95,11 @@ pub fn pednet_samples(data: &LoadedDataset) -> Vec<PedNetSample> {
 /// Robot-future dropout: appends, for a seeded fraction `fraction` of
 /// `samples`, a copy whose `robot_future` is all zeros (target unchanged).
 ///
-/// `J_sacson`'s counterfactual feeds PedNet a zeroed robot future ("robot
-/// removed"). A PedNet that never saw zeros there reads them as "the robot
-/// stands still at its current pose", and the perturbation term then rewards
-/// standing still. Trained with dropout, zeros mean "robot future unknown":
-/// the prediction is the pedestrian's average reaction, as in SACSoN.
+/// `J_sacson`'s counterfactual runs PedNet with the robot's future removed
+/// (zeros and presence flag `0`, [`crate::pednet`]). Trained with these
+/// copies, the flag-`0` prediction is the pedestrian's average behaviour
+/// given its past, whatever the robot then does — the "no robot" reference
+/// the perturbation is measured against.
 pub fn with_robot_future_dropout(
     mut samples: Vec<PedNetSample>,
     fraction: f32,
@@ -111,6 +112,7 @@ pub fn with_robot_future_dropout(
         .filter(|_| rng.random::<f32>() < fraction)
         .map(|s| PedNetSample {
             robot_future: [[0.0; 3]; HORIZON],
+            robot_removed: true,
             ..*s
         })
         .collect();
@@ -134,8 +136,9 @@ mod tests {
         assert!(
             out[1000..]
                 .iter()
-                .all(|x| x.robot_future == [[0.0; 3]; HORIZON])
+                .all(|x| x.robot_future == [[0.0; 3]; HORIZON] && x.robot_removed)
         );
+        assert!(out[..1000].iter().all(|x| !x.robot_removed));
         assert_eq!(out, with_robot_future_dropout(vec![s; 1000], 0.25, 3));
         assert_eq!(with_robot_future_dropout(vec![s; 10], 0.0, 3).len(), 10);
     }

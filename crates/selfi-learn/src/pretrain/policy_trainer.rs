@@ -63,11 +63,11 @@ impl PolicyTrainer for SacsonTrainer {
 
     fn train_step(
         &mut self,
-        _step: u64,
+        step: u64,
         batch: &HostBatch,
         _rng: &mut ChaCha8Rng,
     ) -> Result<Vec<f32>, PretrainError> {
-        self.step(batch)
+        self.step_at(step, batch)
     }
 
     fn add_to_checkpoint(&self, writer: &mut CheckpointWriter) -> Result<(), PretrainError> {

@@ -197,6 +197,12 @@ pub struct PretrainConfig {
     pub hindsight: HindsightConfig,
     /// `J_sacson` (ignored by `pose-only`, which keeps only `r^pose`, and by `td3bc`).
     pub objective: SacsonObjectiveConfig,
+    /// `sacson` only: the geometry, pedestrian and regularisation terms are
+    /// scaled by `min(1, step / pose_warmup_steps)`, so the encoder first
+    /// learns where the goal image is (the hard, image-dependent part of J)
+    /// before the easy-to-satisfy penalties pull the plan towards slow and
+    /// cautious (default: `2000`; `0` switches the ramp off).
+    pub pose_warmup_steps: u64,
     /// Frozen PedNet checkpoint for `sacson` (required there when the
     /// pedestrian term is on; default: none).
     pub pednet_checkpoint: Option<PathBuf>,
@@ -222,6 +228,7 @@ impl Default for PretrainConfig {
             robot_radius: FOOTPRINT_RADIUS,
             hindsight: HindsightConfig::default(),
             objective: SacsonObjectiveConfig::default(),
+            pose_warmup_steps: 2000,
             pednet_checkpoint: None,
             pednet: PedNetOptions::default(),
             td3bc: Td3BcConfig::default(),

@@ -5,8 +5,10 @@
 //! Checkpoint directory layout: `latest.safetensors` (policy methods: the
 //! networks, optimizer state, counters, resolved config; loadable by
 //! `selfi eval --controller checkpoint:PATH`), `config.json` (the resolved
-//! config), `loss.csv`, `loss.svg`; for PedNet `pednet.safetensors` and
-//! `pednet_eval.json`.
+//! config), `loss.csv`, `loss.svg`; for PedNet `latest.safetensors` is its
+//! training state (weights, Adam, counters, config; see
+//! [`crate::pretrain::pednet_checkpoint`]), and the trained network goes to
+//! `pednet.safetensors` with `pednet_eval.json` at the end.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -21,7 +23,9 @@ use crate::pednet_training::{
 use crate::pretrain::batch_sampler::{HindsightSampler, step_rng};
 use crate::pretrain::loaded_dataset::LoadedDataset;
 use crate::pretrain::loss_log::LossLog;
-use crate::pretrain::pednet_checkpoint::{load_pednet, save_pednet};
+use crate::pretrain::pednet_checkpoint::{
+    load_pednet, restore_pednet_state, save_pednet, save_pednet_state,
+};
 use crate::pretrain::pednet_from_dataset::{pednet_samples, with_robot_future_dropout};
 use crate::pretrain::policy_batch::host_batch;
 use crate::pretrain::policy_trainer::PolicyTrainer;
@@ -224,12 +228,6 @@ fn run_pednet(
     device: &Device,
     progress: &mut dyn FnMut(&PretrainProgress),
 ) -> Result<PretrainReport, PretrainError> {
-    if resume {
-        return Err(PretrainError::config(
-            "resume",
-            "PedNet training is not resumable (it takes about a minute): run it again without --resume into a fresh --out",
-        ));
-    }
     let samples = pednet_samples(data);
     let training = PedNetTrainingConfig {
         net: config.pednet.net,
@@ -258,40 +256,60 @@ fn run_pednet(
     let held_out: Vec<_> = held_out.iter().map(|&i| samples[i]).collect();
     let samples_per_epoch = train_samples.len();
     let mut trainer = PedNetTrainer::new(training, train_samples, device)?;
+    // The split, the dropout copies and the initial weights are functions of
+    // the config; the checkpoint holds the rest (weights, Adam, step, batch
+    // RNG position), so a resumed run continues bit-for-bit.
+    let latest = latest_checkpoint(out_dir);
+    let start = if resume {
+        restore_pednet_state(&Checkpoint::read(&latest)?, config, &mut trainer)?
+    } else {
+        0
+    };
     create_dir(out_dir)?;
     write_config(config, out_dir)?;
-    let mut log = LossLog::open(out_dir, &["loss"], None);
+    let mut log = LossLog::open(out_dir, &["loss"], resume.then_some(start));
+    let save = |trainer: &PedNetTrainer, log: &LossLog| -> Result<(), PretrainError> {
+        save_pednet_state(&latest, trainer, config)?;
+        log.write()
+    };
     let started = Instant::now();
     let batch_size = config.batch_size as u64;
-    for step in 0..config.steps {
+    for step in start..config.steps {
         let loss = trainer.step();
         log.record(vec![loss]);
         let done = step + 1;
         if done.is_multiple_of(config.log_every) || done == config.steps {
             log.flush(done, done * batch_size);
         }
+        if done.is_multiple_of(config.checkpoint_every) || done == config.steps {
+            save(&trainer, &log)?;
+        }
         let elapsed = started.elapsed().as_secs_f64().max(1e-9);
         progress(&PretrainProgress {
             step: done,
             total: config.steps,
-            samples_per_second: done as f64 * batch_size as f64 / elapsed,
+            samples_per_second: (done - start) as f64 * batch_size as f64 / elapsed,
             loss,
         });
     }
+    if start >= config.steps {
+        save(&trainer, &log)?;
+    }
     let wall = started.elapsed().as_secs_f64();
+    let steps = config.steps.max(start);
     let net = trainer.into_net();
     let evaluation = evaluate_pednet(&net, &held_out, device);
     let path = out_dir.join(PEDNET_CHECKPOINT);
     let extra = serde_json::json!({ "run": config.to_json(), "validation": evaluation });
-    save_pednet(&path, &net, &config.pednet.net, extra, config.steps)?;
+    save_pednet(&path, &net, &config.pednet.net, extra, steps)?;
     let eval_text = serde_json::to_string_pretty(&evaluation).unwrap_or_default();
     write_atomic(&out_dir.join(PEDNET_EVALUATION), eval_text.as_bytes())?;
     log.write()?;
-    let rate = (config.steps * batch_size) as f64 / wall.max(1e-9);
+    let rate = (config.steps.saturating_sub(start) * batch_size) as f64 / wall.max(1e-9);
     Ok(PretrainReport {
         method: config.method,
-        start_step: 0,
-        steps: config.steps,
+        start_step: start,
+        steps,
         samples_per_epoch,
         samples_per_second: rate,
         seconds_per_epoch: samples_per_epoch as f64 / rate.max(1e-9),

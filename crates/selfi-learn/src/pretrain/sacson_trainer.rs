@@ -12,6 +12,11 @@
 //! J    = sum_t r^pose_t + r^geom_t + r^ped_t + r^reg_t             [B]
 //! loss = -mean_B J ;  (phi, theta) <- Adam(grad loss), lr = learning_rate
 //! ```
+//!
+//! During the first `pose_warmup_steps` steps the three penalties are scaled
+//! by `min(1, step / pose_warmup_steps)` (a choice of ours, see
+//! [`PretrainConfig::pose_warmup_steps`]); the logged terms are the unscaled
+//! ones, the logged loss the optimised one.
 
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
@@ -41,6 +46,7 @@ pub struct SacsonTrainer {
     device: Device,
     learning_rate: f64,
     robot_radius: f32,
+    pose_warmup_steps: u64,
 }
 
 impl std::fmt::Debug for SacsonTrainer {
@@ -78,6 +84,7 @@ impl SacsonTrainer {
             device,
             learning_rate: config.learning_rate,
             robot_radius: config.robot_radius,
+            pose_warmup_steps: config.pose_warmup_steps,
         })
     }
 
@@ -91,12 +98,36 @@ impl SacsonTrainer {
         &self.policy
     }
 
-    /// One Adam step on `batch`; returns the [`SACSON_COLUMNS`] values.
+    /// One Adam step on `batch` with the penalties at full weight; returns
+    /// the [`SACSON_COLUMNS`] values.
     ///
     /// # Errors
     ///
     /// [`PretrainError::Objective`] (shapes, missing PedNet).
     pub fn step(&mut self, batch: &HostBatch) -> Result<Vec<f32>, PretrainError> {
+        self.step_scaled(batch, 1.0)
+    }
+
+    /// The scale of the penalties at optimiser step `step` (0-based):
+    /// `min(1, step / pose_warmup_steps)`, `1` without warm-up.
+    pub fn penalty_scale(&self, step: u64) -> f32 {
+        if self.pose_warmup_steps == 0 {
+            1.0
+        } else {
+            (step as f32 / self.pose_warmup_steps as f32).min(1.0)
+        }
+    }
+
+    /// One Adam step of optimiser step `step` (the warm-up applies).
+    ///
+    /// # Errors
+    ///
+    /// As [`SacsonTrainer::step`].
+    pub fn step_at(&mut self, step: u64, batch: &HostBatch) -> Result<Vec<f32>, PretrainError> {
+        self.step_scaled(batch, self.penalty_scale(step))
+    }
+
+    fn step_scaled(&mut self, batch: &HostBatch, scale: f32) -> Result<Vec<f32>, PretrainError> {
         let inputs = DeviceBatch::new(batch, self.robot_radius, &self.device)?;
         let objective_inputs = DeviceBatch::objective_inputs(batch, &self.device)?;
         let tau = self
@@ -105,7 +136,11 @@ impl SacsonTrainer {
         let terms = self
             .objective
             .evaluate(tau, &objective_inputs, self.pednet.as_ref())?;
-        let loss = terms.total.mean().neg();
+        let penalties =
+            terms.geometry.clone() + terms.pedestrian.clone() + terms.regularization.clone();
+        let loss = (terms.pose.clone() + penalties.mul_scalar(scale))
+            .mean()
+            .neg();
         let mean = |t: burn::tensor::Tensor<1>| t.mean().into_scalar::<f32>();
         let values = vec![
             loss.clone().into_scalar::<f32>(),

@@ -41,9 +41,19 @@ pub struct DepthEstimatorConfig {
     /// Factor on `noise_fraction` for [`DepthSource::Reconstruction`]
     /// (default: `1/3`).
     pub reconstruction_noise_scale: f32,
+    /// Number of azimuth samples of [`DepthSource::Reconstruction`]: the
+    /// offline reconstruction is denser than the live estimate (SPEC S4.1;
+    /// default: `256`, twice the live rays — the dataset's point-cloud
+    /// capacity).
+    #[serde(default = "default_reconstruction_rays")]
+    pub reconstruction_rays: usize,
     /// Smallest range reported (m); nearer estimates are clamped to it
     /// (default: `0.05` m).
     pub min_range: f32,
+}
+
+fn default_reconstruction_rays() -> usize {
+    256
 }
 
 impl Default for DepthEstimatorConfig {
@@ -53,6 +63,7 @@ impl Default for DepthEstimatorConfig {
             noise_fraction: 0.05,
             rays: 128,
             reconstruction_noise_scale: 1.0 / 3.0,
+            reconstruction_rays: default_reconstruction_rays(),
             min_range: 0.05,
         }
     }
@@ -81,6 +92,13 @@ impl DepthEstimatorConfig {
                 expected: "in 1..=4096",
             });
         }
+        if !(1..=4096).contains(&self.reconstruction_rays) {
+            return Err(SensorConfigError::BadCount {
+                field: "depth_estimator.reconstruction_rays",
+                value: self.reconstruction_rays,
+                expected: "in 1..=4096",
+            });
+        }
         SensorConfigError::check_range(
             "depth_estimator.reconstruction_noise_scale",
             self.reconstruction_noise_scale,
@@ -102,16 +120,19 @@ impl DepthEstimatorConfig {
 #[derive(Debug, Clone)]
 pub struct DepthEstimator {
     config: DepthEstimatorConfig,
+    live: RayFan,
+    reconstruction: RayFan,
+}
+
+/// Azimuths and unit directions of `n` rays spread like panorama columns.
+#[derive(Debug, Clone)]
+struct RayFan {
     azimuths: Vec<f32>,
     directions: Vec<Vector2<f32>>,
 }
 
-impl DepthEstimator {
-    /// An estimator with `config`. Ray `i` looks at azimuth
-    /// `pi - (i + 0.5) * 2 pi / rays` in the robot frame, the panorama
-    /// column convention of [`selfi_core::CameraFrame`].
-    pub fn new(config: DepthEstimatorConfig) -> Self {
-        let n = config.rays;
+impl RayFan {
+    fn new(n: usize) -> Self {
         let azimuths: Vec<f32> = (0..n)
             .map(|i| std::f32::consts::PI - (i as f32 + 0.5) * std::f32::consts::TAU / n as f32)
             .collect();
@@ -120,9 +141,22 @@ impl DepthEstimator {
             .map(|a| Vector2::new(a.cos(), a.sin()))
             .collect();
         Self {
-            config,
             azimuths,
             directions,
+        }
+    }
+}
+
+impl DepthEstimator {
+    /// An estimator with `config`. Ray `i` looks at azimuth
+    /// `pi - (i + 0.5) * 2 pi / rays` in the robot frame, the panorama
+    /// column convention of [`selfi_core::CameraFrame`] (`reconstruction_rays`
+    /// of them for [`DepthSource::Reconstruction`]).
+    pub fn new(config: DepthEstimatorConfig) -> Self {
+        Self {
+            live: RayFan::new(config.rays),
+            reconstruction: RayFan::new(config.reconstruction_rays),
+            config,
         }
     }
 
@@ -131,9 +165,9 @@ impl DepthEstimator {
         &self.config
     }
 
-    /// Azimuth of each ray (rad, robot frame).
+    /// Azimuth of each live ray (rad, robot frame).
     pub fn azimuths(&self) -> &[f32] {
-        &self.azimuths
+        &self.live.azimuths
     }
 
     /// Estimate the depth scan seen from `pose`.
@@ -161,7 +195,11 @@ impl DepthEstimator {
             DepthSource::Reconstruction => o.kind.reconstruction_visibility(),
         };
         let max = self.config.max_range;
-        let ranges = self
+        let fan = match source {
+            DepthSource::Live => &self.live,
+            DepthSource::Reconstruction => &self.reconstruction,
+        };
+        let ranges = fan
             .directions
             .iter()
             .map(|d| {
@@ -190,7 +228,7 @@ impl DepthEstimator {
             })
             .collect();
         DepthScan {
-            azimuths: self.azimuths.clone(),
+            azimuths: fan.azimuths.clone(),
             ranges,
         }
     }
@@ -228,7 +266,14 @@ mod tests {
                 let r = r.expect("wall within range");
                 rel.push(r / truth - 1.0);
             }
-            assert_eq!(rel.len(), 32);
+            // 0.8 rad either side of ahead is 16.3 live ray spacings (2 pi /
+            // 128) and 32.6 reconstruction spacings (2 pi / 256), rays at
+            // half-spacing offsets: 2 x 16 and 2 x 33 rays.
+            let expected = match source {
+                DepthSource::Live => 32,
+                DepthSource::Reconstruction => 66,
+            };
+            assert_eq!(rel.len(), expected);
             let mean = rel.iter().sum::<f32>() / rel.len() as f32;
             let std =
                 (rel.iter().map(|e| (e - mean).powi(2)).sum::<f32>() / rel.len() as f32).sqrt();
@@ -248,6 +293,26 @@ mod tests {
             scan(&world, DepthSource::Live, 7)
         );
         assert_eq!(scan(&world, DepthSource::Live, 7).ranges.len(), 128);
+    }
+
+    #[test]
+    fn reconstruction_is_denser_than_the_live_estimate() {
+        let world = world_from_toml(&wall_toml("walls", 5.0, 20.0, [200, 200, 200]));
+        let live = scan(&world, DepthSource::Live, 3);
+        let recon = scan(&world, DepthSource::Reconstruction, 3);
+        assert_eq!(live.ranges.len(), 128);
+        assert_eq!(recon.ranges.len(), 256);
+        assert_eq!(recon.azimuths.len(), recon.ranges.len());
+        // Same angular convention: the first ray looks just left of straight back.
+        assert!(
+            (recon.azimuths[0] - (std::f32::consts::PI - std::f32::consts::PI / 256.0)).abs()
+                < 1e-5
+        );
+        let bad = DepthEstimatorConfig {
+            reconstruction_rays: 0,
+            ..DepthEstimatorConfig::default()
+        };
+        assert!(bad.validate().is_err());
     }
 
     #[test]

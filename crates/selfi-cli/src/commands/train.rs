@@ -1,0 +1,202 @@
+//! `selfi train`: online training of a pre-trained policy with SELFI (or
+//! SACSoN fine-tuning) on the embedded simulator, then the evaluation laps
+//! of the final policy (SPEC S8, S10.3). Parses the flags into a validated
+//! [`OnlineConfig`], prints it, and runs
+//! [`selfi_learn::runtime::run_online_training`] with a progress bar.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use selfi_eval::paper_table::{EXTRAS, TABLE_I, TableRow, render_markdown_table};
+use selfi_learn::Checkpoint;
+use selfi_learn::runtime::{
+    OnlineConfig, OnlineMethod, OnlinePaths, OnlineProgress, OnlineReport, run_online_training,
+};
+
+use crate::cli::TrainArgs;
+use crate::commands::eval::camera_preset;
+use crate::config_file::load_toml;
+
+/// The resolved configuration: `--config`, then the flags.
+fn resolve(args: &TrainArgs) -> Result<OnlineConfig> {
+    let mut config: OnlineConfig = match &args.config {
+        Some(path) => load_toml(path)?,
+        None => OnlineConfig::default(),
+    };
+    if let Some(m) = &args.method {
+        config.method = m.parse::<OnlineMethod>().context("--method")?;
+    }
+    if let Some(s) = &args.scenario {
+        config.scenario = s.clone();
+    }
+    if let Some(l) = args.laps {
+        config.episode.laps = l;
+    }
+    if let Some(seed) = args.seed {
+        // One seed for the run: episode, exploration, batches, and SELFI's
+        // critic initialisation and smoothing noise.
+        config.seed = seed;
+        config.selfi.seed = seed;
+    }
+    if let Some(n) = args.eval_laps {
+        config.evaluation.laps = n;
+    }
+    if args.no_counterfactual {
+        config.evaluation.counterfactual = false;
+    }
+    match &args.preset {
+        Some(p) => config.sim = config.sim.clone().with_camera(camera_preset(p)?),
+        None => match_camera_to_policy(&mut config, &args.init)?,
+    }
+    config.validate().context("invalid configuration")?;
+    Ok(config)
+}
+
+/// Without `--preset`, render frames at the size the policy takes (when a
+/// camera preset has it).
+fn match_camera_to_policy(config: &mut OnlineConfig, init: &Path) -> Result<()> {
+    if !init.is_file() {
+        // Reported with its path by the run's input checks.
+        return Ok(());
+    }
+    let h = Checkpoint::read(init)
+        .with_context(|| format!("--init {}", init.display()))?
+        .meta()
+        .input_size;
+    if h != config.sim.camera.size {
+        let preset = match h {
+            16 => "tiny",
+            64 => "cpu",
+            128 => "paper",
+            _ => return Ok(()),
+        };
+        eprintln!(
+            "note: the policy takes {h}x{h} frames: rendering with the `{preset}` camera preset"
+        );
+        config.sim = config.sim.clone().with_camera(camera_preset(preset)?);
+    }
+    Ok(())
+}
+
+fn bar(laps: usize) -> ProgressBar {
+    let bar = ProgressBar::new((laps * 100) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {msg}")
+            .expect("valid template"),
+    );
+    bar
+}
+
+fn on_progress(bar: &ProgressBar, p: OnlineProgress) {
+    match p {
+        OnlineProgress::OfflineTransitions(done, total) => {
+            bar.set_message(format!("encoding the offline dataset: {done}/{total}"));
+        }
+        OnlineProgress::Mapping => bar.set_message("recording the topological map"),
+        OnlineProgress::Replaying(step, of) => {
+            bar.set_message(format!("replaying to the checkpoint: step {step}/{of}"));
+        }
+        OnlineProgress::Training {
+            step,
+            laps,
+            of_laps,
+            lap_fraction,
+            robot_time,
+            interventions,
+            actor_version,
+            updates,
+        } => {
+            bar.set_position((laps as f32 * 100.0 + lap_fraction * 100.0) as u64);
+            bar.set_message(format!(
+                "training lap {}/{of_laps} ({:.0}%), step {step}, robot time {:.0} s, {interventions} interventions, {updates} updates, actor v{actor_version}",
+                (laps + 1).min(of_laps),
+                lap_fraction * 100.0,
+                robot_time
+            ));
+        }
+        OnlineProgress::Scoring => bar.set_message("scoring the training laps"),
+        OnlineProgress::Evaluation(e) => crate::progress::on_eval_progress(bar, e),
+    }
+}
+
+fn print_report(config: &OnlineConfig, report: &OnlineReport) {
+    if let Some(step) = report.resumed_from {
+        println!("resumed from robot step {step}");
+    }
+    println!(
+        "{} on {}: {} training laps, {} robot steps, {} updates, final actor v{}, {} messages dropped",
+        config.method,
+        config.scenario,
+        report.training.laps.len(),
+        report.steps,
+        report.updates,
+        report.final_version,
+        report.dropped_messages
+    );
+    let per_lap: Vec<String> = report
+        .training
+        .laps
+        .iter()
+        .map(|l| l.int.to_string())
+        .collect();
+    println!("interventions per training lap: {}", per_lap.join(" "));
+    let row = TableRow {
+        environment: Some(report.evaluation.scored.header.scenario.clone()),
+        method: config.method.name().to_string(),
+        summary: report.evaluation.scored.summary.summary.clone(),
+    };
+    println!(
+        "\nEvaluation of the final policy: {} lap(s), {} obstacles, no exploration noise\n\n{}",
+        report.evaluation.scored.laps.len(),
+        report.evaluation.scored.header.obstacle_set,
+        render_markdown_table(std::slice::from_ref(&row), &TABLE_I)
+    );
+    println!(
+        "{}",
+        render_markdown_table(std::slice::from_ref(&row), &EXTRAS)
+    );
+    if let Some(e) = report.encounter {
+        println!(
+            "closest encounter: {:.2} m at t = {:.1} s (eval/encounter.svg)",
+            e.distance, e.time
+        );
+    }
+    println!("Run directory: {}", report.out_dir.display());
+}
+
+/// Runs `selfi train`.
+pub fn run(args: TrainArgs) -> Result<()> {
+    train(&args).map(|_| ())
+}
+
+/// `selfi train` as a library call (the demo uses it): the resolved
+/// configuration and the run's report, after printing them.
+pub fn train(args: &TrainArgs) -> Result<(OnlineConfig, OnlineReport)> {
+    let config = resolve(args)?;
+    let paths = OnlinePaths {
+        init: args.init.clone(),
+        pednet: args.pednet.clone(),
+        data: args.data.clone(),
+        out: args.out.clone(),
+        resume: args.resume,
+    };
+    println!(
+        "# resolved configuration (saved to {})",
+        args.out.join("config.toml").display()
+    );
+    println!("{}", config.to_toml());
+    let bar = bar(config.episode.laps);
+    let report = run_online_training(&config, &paths, &mut |p| on_progress(&bar, p));
+    bar.finish_and_clear();
+    let report = report.with_context(|| {
+        format!(
+            "train {} on {} into {}",
+            config.method,
+            config.scenario,
+            args.out.display()
+        )
+    })?;
+    print_report(&config, &report);
+    Ok((config, report))
+}

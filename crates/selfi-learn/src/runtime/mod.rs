@@ -1,0 +1,41 @@
+//! The online runtime (SPEC S1.2, S8, S12): the robot and learner roles
+//! behind a [`link`], the deterministic update schedule, and the one online
+//! training loop every method runs ([`online_run`]).
+
+pub mod in_process;
+pub mod learner_role;
+pub mod link;
+pub mod message_validation;
+pub mod messages;
+pub mod method_factory;
+pub mod online_checkpoint;
+pub mod online_config;
+pub mod online_run;
+pub mod robot_role;
+pub mod runtime_error;
+pub mod training_figures;
+pub mod update_schedule;
+
+pub use in_process::{InProcessLearnerLink, InProcessRobotLink, in_process_fleet, in_process_link};
+pub use learner_role::{LearnerConfig, LearnerProgress, LearnerRole, UpdateRow};
+pub use link::{LearnerLink, LinkError, LinkStats, RobotLink};
+pub use message_validation::{MessageLimits, Rejection};
+pub use messages::{
+    LearnerMessage, LearnerStatus, RobotMessage, RobotStatus, SCHEMA_VERSION, TransitionMessage,
+    WeightsMessage,
+};
+pub use method_factory::build_method;
+pub use online_checkpoint::{
+    CHECKPOINT_FILE, RunCheckpoint, read_run_checkpoint, write_run_checkpoint,
+};
+pub use online_config::{BatchComposition, FinalEvaluation, OnlineConfig, OnlineMethod};
+pub use online_run::{
+    OnlinePaths, OnlineProgress, OnlineReport, RunControl, evaluation_config, run_online_training,
+    run_online_training_with,
+};
+pub use robot_role::{
+    EpisodeAborted, RobotConfig, RobotController, RobotObserver, RobotRole, RobotSnapshot,
+    RobotStats, VersionSwap, WeightSync,
+};
+pub use runtime_error::RuntimeError;
+pub use update_schedule::UpdateSchedule;

@@ -1,0 +1,343 @@
+//! The checkpoint of an online training run (SPEC S11): everything needed to
+//! continue bit-for-bit, written atomically.
+//!
+//! Two files in the run directory:
+//! - `replay-<steps>.safetensors`: the replay buffer's online part
+//!   ([`crate::online::ReplayBuffer::save_online`], format
+//!   [`crate::online::replay_file`]), written first;
+//! - `checkpoint.safetensors`, written last (temp + fsync + rename), which
+//!   names the replay file it belongs to. Older replay files are removed
+//!   after the rename, so a crash at any point leaves a checkpoint whose
+//!   replay file exists.
+//!
+//! `checkpoint.safetensors` holds: the method's networks, target networks,
+//! optimizer state and update counter ([`crate::online::Method::save`],
+//! under the method's prefix); `runtime.learner.*` (the learner's progress:
+//! last tick, published versions, deferred ticks, the update log); and
+//! `runtime.robot.*` (the robot's snapshot: executed actions, actor in use,
+//! weights received but not yet due, counters). Byte blobs (JSON state,
+//! actor weights) are packed four bytes to an `f32` word, bit-exact, after
+//! a two-word length. The header is a policy checkpoint header (the robot's
+//! architecture) with counters `steps` and `updates`, and the resolved run
+//! configuration plus the input paths as `config`. The offline part of the
+//! buffer is rebuilt from the dataset; RNGs need no state (every draw is a
+//! function of the seed and a step or update index).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::checkpoint::{Checkpoint, CheckpointWriter, StoredTensor};
+use crate::online::{ActorWeights, Method, ReplayBuffer};
+use crate::policy::PolicyConfig;
+use crate::runtime::learner_role::{LearnerProgress, UpdateRow};
+use crate::runtime::messages::WeightsMessage;
+use crate::runtime::robot_role::{RobotSnapshot, RobotStats, VersionSwap};
+use crate::runtime::runtime_error::RuntimeError;
+
+/// File name of the run checkpoint in the run directory.
+pub const CHECKPOINT_FILE: &str = "checkpoint.safetensors";
+
+/// Counter: robot control steps done.
+pub const STEPS_COUNTER: &str = "steps";
+/// Counter: learner updates done.
+pub const UPDATES_COUNTER: &str = "updates";
+
+/// `replay-<steps>.safetensors`.
+pub fn replay_file_name(steps: u64) -> String {
+    format!("replay-{steps:010}.safetensors")
+}
+
+/// What identifies a run besides its configuration: the input files.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RunInputs {
+    /// The initial policy checkpoint.
+    pub init: PathBuf,
+    /// The PedNet checkpoint, if any.
+    pub pednet: Option<PathBuf>,
+    /// The offline dataset, if any.
+    pub data: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct LearnerState {
+    processed: Option<u64>,
+    latest_version: u64,
+    deferred_ticks: u64,
+    columns: Vec<String>,
+    published: Vec<(u64, u64)>,
+    replay_file: String,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct RobotState {
+    steps: u64,
+    finished: bool,
+    actor_version: u64,
+    /// `(learner_step, version)` of each queued weights blob, in order.
+    queued: Vec<(u64, u64)>,
+    learner_processed: Option<u64>,
+    stats: RobotStats,
+    swaps: Vec<VersionSwap>,
+}
+
+/// A checkpoint read back.
+#[derive(Debug)]
+pub struct RunCheckpoint {
+    /// The checkpoint file (for [`Method::load`]).
+    pub checkpoint: Checkpoint,
+    /// The resolved configuration and inputs it was written with.
+    pub config: serde_json::Value,
+    /// The robot's snapshot.
+    pub robot: RobotSnapshot,
+    /// The learner's progress.
+    pub learner: LearnerProgress,
+    /// The replay file of the buffer's online part.
+    pub replay_file: PathBuf,
+}
+
+/// Adds `bytes` as tensor `name`: two words of length, then the bytes four to a word.
+fn add_bytes(writer: &mut CheckpointWriter, name: &str, bytes: &[u8]) {
+    let len = bytes.len() as u64;
+    let mut words = vec![
+        f32::from_bits(len as u32),
+        f32::from_bits((len >> 32) as u32),
+    ];
+    words.extend(bytes.chunks(4).map(|c| {
+        let mut w = [0u8; 4];
+        w[..c.len()].copy_from_slice(c);
+        f32::from_bits(u32::from_le_bytes(w))
+    }));
+    let n = words.len();
+    writer.add_tensor(name, vec![n], words);
+}
+
+fn read_bytes(checkpoint: &Checkpoint, name: &str) -> Result<Vec<u8>, RuntimeError> {
+    let t = tensor(checkpoint, name)?;
+    let corrupt = || resume_error(checkpoint, format!("tensor `{name}` is not a byte blob"));
+    let (head, body) = t.values.split_at_checked(2).ok_or_else(corrupt)?;
+    let len = u64::from(head[0].to_bits()) | (u64::from(head[1].to_bits()) << 32);
+    let mut bytes: Vec<u8> = body
+        .iter()
+        .flat_map(|w| w.to_bits().to_le_bytes())
+        .collect();
+    let len = usize::try_from(len).map_err(|_| corrupt())?;
+    if bytes.len() < len || bytes.len() >= len + 4 {
+        return Err(corrupt());
+    }
+    bytes.truncate(len);
+    Ok(bytes)
+}
+
+fn tensor<'a>(checkpoint: &'a Checkpoint, name: &str) -> Result<&'a StoredTensor, RuntimeError> {
+    checkpoint
+        .tensor(name)
+        .ok_or_else(|| resume_error(checkpoint, format!("no tensor `{name}`")))
+}
+
+fn resume_error(checkpoint: &Checkpoint, reason: String) -> RuntimeError {
+    RuntimeError::Resume(format!("{}: {reason}", checkpoint.path().display()))
+}
+
+fn u64_words(values: impl Iterator<Item = u64>) -> Vec<f32> {
+    values
+        .flat_map(|v| [f32::from_bits(v as u32), f32::from_bits((v >> 32) as u32)])
+        .collect()
+}
+
+fn words_u64(words: &[f32]) -> Vec<u64> {
+    words
+        .chunks_exact(2)
+        .map(|c| u64::from(c[0].to_bits()) | (u64::from(c[1].to_bits()) << 32))
+        .collect()
+}
+
+fn json_bytes<T: Serialize>(value: &T) -> Vec<u8> {
+    serde_json::to_vec(value).expect("runtime state serialises to JSON")
+}
+
+/// Writes the checkpoint of step `robot.steps` into `dir` (see the module docs).
+///
+/// # Errors
+///
+/// [`RuntimeError::Learn`] if a file cannot be written or a tensor read.
+#[allow(clippy::too_many_arguments)]
+pub fn write_run_checkpoint(
+    dir: &Path,
+    policy_config: &PolicyConfig,
+    run_config: serde_json::Value,
+    method: &dyn Method,
+    buffer: &ReplayBuffer,
+    learner: &LearnerProgress,
+    robot: &RobotSnapshot,
+) -> Result<PathBuf, RuntimeError> {
+    let replay_name = replay_file_name(robot.steps);
+    buffer.save_online(&dir.join(&replay_name))?;
+
+    let meta = policy_config
+        .checkpoint_meta(method.name())
+        .with_counter(STEPS_COUNTER, robot.steps)
+        .with_counter(UPDATES_COUNTER, method.updates())
+        .with_config(run_config);
+    let mut writer = CheckpointWriter::new(meta);
+    method.save(&mut writer)?;
+
+    let state = LearnerState {
+        processed: learner.processed,
+        latest_version: learner.latest_version,
+        deferred_ticks: learner.deferred_ticks,
+        columns: learner.columns.clone(),
+        published: learner.published.clone(),
+        replay_file: replay_name.clone(),
+    };
+    add_bytes(&mut writer, "runtime.learner.state", &json_bytes(&state));
+    let cols = learner.columns.len();
+    let rows = learner.log.len();
+    let values: Vec<f32> = learner
+        .log
+        .iter()
+        .flat_map(|r| (0..cols).map(|c| r.values.get(c).copied().unwrap_or(f32::NAN)))
+        .collect();
+    writer.add_tensor("runtime.learner.log_values", vec![rows, cols], values);
+    writer.add_tensor(
+        "runtime.learner.log_index",
+        vec![rows, 4],
+        u64_words(learner.log.iter().flat_map(|r| [r.update, r.tick])),
+    );
+
+    let robot_state = RobotState {
+        steps: robot.steps,
+        finished: robot.finished,
+        actor_version: robot.actor.version,
+        queued: robot
+            .queued
+            .iter()
+            .map(|w| (w.learner_step, w.weights.version))
+            .collect(),
+        learner_processed: robot.learner_processed,
+        stats: robot.stats.clone(),
+        swaps: robot.swaps.clone(),
+    };
+    add_bytes(
+        &mut writer,
+        "runtime.robot.state",
+        &json_bytes(&robot_state),
+    );
+    writer.add_tensor(
+        "runtime.robot.actions",
+        vec![robot.actions.len(), 2],
+        robot.actions.iter().flatten().copied().collect(),
+    );
+    add_bytes(&mut writer, "runtime.robot.actor", &robot.actor.bytes);
+    for (i, w) in robot.queued.iter().enumerate() {
+        add_bytes(
+            &mut writer,
+            &format!("runtime.robot.queued.{i}"),
+            &w.weights.bytes,
+        );
+    }
+    let path = dir.join(CHECKPOINT_FILE);
+    writer.write(&path)?;
+
+    // The checkpoint now names `replay_name`: older replay files may go.
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if name.starts_with("replay-") && name.ends_with(".safetensors") && name != replay_name
+            {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+    Ok(path)
+}
+
+/// Reads the checkpoint of the run in `dir`.
+///
+/// # Errors
+///
+/// [`RuntimeError::Learn`] if the file is missing or damaged,
+/// [`RuntimeError::Resume`] if its runtime state is.
+pub fn read_run_checkpoint(dir: &Path) -> Result<RunCheckpoint, RuntimeError> {
+    let checkpoint = Checkpoint::read(&dir.join(CHECKPOINT_FILE))?;
+    let parse = |name: &str| -> Result<Vec<u8>, RuntimeError> { read_bytes(&checkpoint, name) };
+    let learner_state: LearnerState = serde_json::from_slice(&parse("runtime.learner.state")?)
+        .map_err(|e| resume_error(&checkpoint, format!("runtime.learner.state: {e}")))?;
+    let robot_state: RobotState = serde_json::from_slice(&parse("runtime.robot.state")?)
+        .map_err(|e| resume_error(&checkpoint, format!("runtime.robot.state: {e}")))?;
+
+    let values = tensor(&checkpoint, "runtime.learner.log_values")?;
+    let index = tensor(&checkpoint, "runtime.learner.log_index")?;
+    let cols = learner_state.columns.len();
+    let index = words_u64(&index.values);
+    let rows = index.len() / 2;
+    if values.values.len() != rows * cols {
+        return Err(resume_error(
+            &checkpoint,
+            "the update log's values and indices disagree".into(),
+        ));
+    }
+    let log = (0..rows)
+        .map(|r| UpdateRow {
+            update: index[2 * r],
+            tick: index[2 * r + 1],
+            values: values.values[r * cols..(r + 1) * cols].to_vec(),
+        })
+        .collect();
+    let learner = LearnerProgress {
+        processed: learner_state.processed,
+        latest_version: learner_state.latest_version,
+        deferred_ticks: learner_state.deferred_ticks,
+        columns: learner_state.columns,
+        log,
+        published: learner_state.published,
+    };
+
+    let actions = tensor(&checkpoint, "runtime.robot.actions")?;
+    let actions = actions
+        .values
+        .chunks_exact(2)
+        .map(|c| [c[0], c[1]])
+        .collect();
+    let queued = robot_state
+        .queued
+        .iter()
+        .enumerate()
+        .map(|(i, &(learner_step, version))| {
+            Ok(WeightsMessage::new(
+                ActorWeights {
+                    version,
+                    bytes: parse(&format!("runtime.robot.queued.{i}"))?,
+                },
+                learner_step,
+            ))
+        })
+        .collect::<Result<Vec<_>, RuntimeError>>()?;
+    let robot = RobotSnapshot {
+        steps: robot_state.steps,
+        finished: robot_state.finished,
+        actor: ActorWeights {
+            version: robot_state.actor_version,
+            bytes: parse("runtime.robot.actor")?,
+        },
+        queued,
+        learner_processed: robot_state.learner_processed,
+        actions,
+        stats: robot_state.stats,
+        swaps: robot_state.swaps,
+    };
+    let replay_file = dir.join(&learner_state.replay_file);
+    if !replay_file.exists() {
+        return Err(resume_error(
+            &checkpoint,
+            format!("its replay file {} is missing", replay_file.display()),
+        ));
+    }
+    Ok(RunCheckpoint {
+        config: checkpoint.meta().config.clone(),
+        checkpoint,
+        robot,
+        learner,
+        replay_file,
+    })
+}

@@ -1,0 +1,147 @@
+//! SACSoN with fine-tuning (SPEC S9.6) on the tiny preset: the actor keeps
+//! climbing `J_sacson` without reward or critic, ignores the reward, exports
+//! versioned weights, and resumes bit for bit.
+
+use std::path::Path;
+
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::tensor::Tensor;
+use selfi_learn::backend::cpu_device;
+use selfi_learn::checkpoint::{Checkpoint, CheckpointMeta, CheckpointWriter};
+use selfi_learn::objective::SacsonObjectiveConfig;
+use selfi_learn::online::{
+    Method, SacsonFinetune, SacsonFinetuneConfig, SyntheticShape, Transition, TransitionSource,
+    synthetic_transitions,
+};
+use selfi_learn::pednet::PedNetConfig;
+use selfi_learn::pretrain::SACSON_COLUMNS;
+use selfi_learn::{ActorOutput, NetworkPreset, PolicyConfig};
+
+struct Flat(Vec<f32>);
+
+impl ModuleVisitor for Flat {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        self.0.extend(param.val().try_into_vec_as::<f32>().unwrap());
+    }
+}
+
+fn weights<M: Module>(m: &M) -> Vec<f32> {
+    let mut flat = Flat(Vec::new());
+    m.valid().visit(&mut flat);
+    flat.0
+}
+
+fn method(config: SacsonFinetuneConfig) -> SacsonFinetune {
+    let policy_config = PolicyConfig::from_preset(NetworkPreset::Tiny, ActorOutput::Sequence);
+    let actor = policy_config.init_seeded(&cpu_device(), 1).actor;
+    SacsonFinetune::new(config, &policy_config, &actor, None, &cpu_device()).unwrap()
+}
+
+fn config() -> SacsonFinetuneConfig {
+    SacsonFinetuneConfig {
+        learning_rate: 1e-3,
+        objective: SacsonObjectiveConfig {
+            pedestrian_weight: 0.0,
+            ..SacsonObjectiveConfig::default()
+        },
+        ..SacsonFinetuneConfig::default()
+    }
+}
+
+fn transitions(n: usize, seed: u64) -> Vec<Transition> {
+    let shape = SyntheticShape {
+        feature_dim: 32,
+        points: 24,
+        pedestrians: 0,
+    };
+    synthetic_transitions(n, shape, TransitionSource::Online, seed)
+}
+
+#[test]
+fn fine_tuning_climbs_j_and_ignores_the_reward() {
+    let data = transitions(16, 1);
+    let batch: Vec<&Transition> = data.iter().collect();
+    let mut rewarded = data.clone();
+    for t in &mut rewarded {
+        t.reward = 100.0;
+        t.terminated = true;
+    }
+    let rewarded: Vec<&Transition> = rewarded.iter().collect();
+    let (mut a, mut b) = (method(config()), method(config()));
+    let mut losses = Vec::new();
+    for _ in 0..30 {
+        let stats = a.update(&batch).unwrap();
+        b.update(&rewarded).unwrap();
+        let names: Vec<&str> = stats.values.iter().map(|(n, _)| *n).collect();
+        assert_eq!(names, SACSON_COLUMNS);
+        assert!(stats.values.iter().all(|(_, v)| v.is_finite()));
+        losses.push(stats.values[0].1);
+    }
+    assert!(
+        losses[29] < losses[0] - 0.05,
+        "-J {} -> {}",
+        losses[0],
+        losses[29]
+    );
+    assert_eq!(weights(a.actor()), weights(b.actor()));
+    assert_eq!(a.updates(), 30);
+}
+
+#[test]
+fn fine_tuning_exports_versioned_actors_and_resumes_bit_for_bit() {
+    let data = transitions(16, 2);
+    let batch: Vec<&Transition> = data.iter().collect();
+    let mut straight = method(config());
+    for _ in 0..4 {
+        straight.update(&batch).unwrap();
+    }
+    let mut first = method(config());
+    for _ in 0..2 {
+        first.update(&batch).unwrap();
+    }
+    let meta = CheckpointMeta::new(
+        "tiny",
+        16,
+        "sacson-ft",
+        ActorOutput::Sequence,
+        serde_json::Value::Null,
+    );
+    let mut writer = CheckpointWriter::new(meta);
+    first.save(&mut writer).unwrap();
+    let checkpoint = Checkpoint::from_bytes(Path::new("mem"), &writer.to_bytes().unwrap()).unwrap();
+    let mut resumed = method(config());
+    resumed.load(&checkpoint).unwrap();
+    for _ in 0..2 {
+        resumed.update(&batch).unwrap();
+    }
+    assert_eq!(weights(straight.actor()), weights(resumed.actor()));
+    let exported = resumed.export_actor().unwrap();
+    assert_eq!(exported.version, 4);
+    let (actor, _) = exported.load_actor(&cpu_device()).unwrap();
+    assert_eq!(weights(&actor), weights(resumed.actor()));
+    assert_eq!(resumed.name(), "sacson-ft");
+}
+
+#[test]
+fn the_pedestrian_term_needs_a_pednet_and_runs_with_one() {
+    let policy_config = PolicyConfig::from_preset(NetworkPreset::Tiny, ActorOutput::Sequence);
+    let actor = policy_config.init_seeded(&cpu_device(), 1).actor;
+    let full = SacsonFinetuneConfig::default();
+    let err = SacsonFinetune::new(full.clone(), &policy_config, &actor, None, &cpu_device())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("pedestrian_weight"), "{err}");
+    let pednet = PedNetConfig::default().init(&cpu_device(), 2).unwrap();
+    let mut m =
+        SacsonFinetune::new(full, &policy_config, &actor, Some(pednet), &cpu_device()).unwrap();
+    let shape = SyntheticShape {
+        feature_dim: 32,
+        points: 32,
+        pedestrians: 4,
+    };
+    let data = synthetic_transitions(8, shape, TransitionSource::Online, 3);
+    let batch: Vec<&Transition> = data.iter().collect();
+    let stats = m.update(&batch).unwrap();
+    let pedestrian = stats.values[3].1;
+    assert!(pedestrian.is_finite() && pedestrian < 0.0, "{pedestrian}");
+}

@@ -1,0 +1,234 @@
+//! The one training loop with the real SELFI method on the tiny presets:
+//! a run stopped after a checkpoint and resumed is bit-for-bit the run that
+//! was never stopped; resuming with another configuration is refused; bad
+//! inputs write nothing.
+
+mod runtime_support;
+
+use std::path::Path;
+
+use runtime_support::{TensorValues, scratch, weight_values, write_tiny_checkpoint};
+use selfi_learn::Checkpoint;
+use selfi_learn::online::read_transitions;
+use selfi_learn::runtime::{
+    FinalEvaluation, OnlineConfig, OnlinePaths, RunControl, RuntimeError, UpdateSchedule,
+    read_run_checkpoint, run_online_training, run_online_training_with,
+};
+use selfi_sim::scenario::ObstacleSet;
+use selfi_sim::sim_config::SimConfig;
+
+fn config() -> OnlineConfig {
+    let mut c = OnlineConfig {
+        seed: 2,
+        sim: SimConfig::tiny().with_obstacle_set(ObstacleSet::Train),
+        schedule: UpdateSchedule {
+            updates: 1,
+            per_robot_steps: 3,
+            learning_starts: 12,
+            publish_every: 4,
+            weight_latency_steps: 2,
+        },
+        checkpoint_every_steps: 30,
+        evaluation: FinalEvaluation {
+            laps: 1,
+            max_time: 8.0,
+            counterfactual: false,
+            ..FinalEvaluation::default()
+        },
+        ..OnlineConfig::default()
+    };
+    c.episode.max_time = 30.0;
+    c.selfi.seed = 2;
+    c.selfi.online_batch = 8;
+    c.selfi.offline_batch = 0;
+    // No PedNet in this test: J without its pedestrian term.
+    c.selfi.objective.pedestrian_weight = 0.0;
+    c
+}
+
+fn paths(init: &Path, out: &Path, resume: bool) -> OnlinePaths {
+    OnlinePaths {
+        init: init.to_path_buf(),
+        pednet: None,
+        data: None,
+        out: out.to_path_buf(),
+        resume,
+    }
+}
+
+/// Every tensor of a checkpoint by value, but byte blobs that embed burn
+/// parameter ids (random per process: optimizer state keyed by id, actor
+/// blobs with their headers); `updates.csv` and the networks pin those.
+fn tensors(path: &Path) -> TensorValues {
+    let c = Checkpoint::read(path).unwrap();
+    c.tensor_names()
+        .into_iter()
+        .filter(|n| {
+            !n.starts_with("optimizer.")
+                && !n.starts_with("runtime.robot.actor")
+                && !n.starts_with("runtime.robot.queued.")
+        })
+        .map(|n| {
+            let t = c.tensor(n).unwrap();
+            (
+                n.to_string(),
+                t.shape.clone(),
+                t.values.iter().map(|v| v.to_bits()).collect(),
+            )
+        })
+        .collect()
+}
+
+fn read(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn resumed_run_is_bit_for_bit_the_uninterrupted_run() {
+    let dir = scratch("resume");
+    std::fs::create_dir_all(&dir).unwrap();
+    let init = dir.join("sacson.safetensors");
+    write_tiny_checkpoint(&init, 21);
+    let config = config();
+
+    let a = dir.join("a");
+    let full = run_online_training(&config, &paths(&init, &a, false), &mut |_| {}).unwrap();
+    assert_eq!(full.steps, 90);
+    assert_eq!(full.updates, config.schedule.updates_due(90));
+    assert_eq!(full.final_version, full.updates);
+    assert!(!full.swaps.is_empty());
+
+    let b = dir.join("b");
+    let halted = run_online_training_with(
+        &config,
+        &paths(&init, &b, false),
+        RunControl {
+            halt_after_checkpoint: Some(60),
+        },
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert!(
+        matches!(halted, RuntimeError::Halted { step: 60 }),
+        "{halted}"
+    );
+    let state = read_run_checkpoint(&b).unwrap();
+    assert_eq!(state.robot.steps, 60);
+    assert_eq!(state.learner.processed, Some(60));
+    assert!(!state.robot.finished);
+    let checkpoint_bytes = read(&b.join("checkpoint.safetensors"));
+
+    // Another configuration is refused, naming the field; nothing changes.
+    let mut other = config.clone();
+    other.robot.exploration_std_omega = 0.2;
+    let err = run_online_training(&other, &paths(&init, &b, true), &mut |_| {}).unwrap_err();
+    assert!(
+        err.to_string().contains("robot.exploration_std_omega"),
+        "{err}"
+    );
+    assert_eq!(read(&b.join("checkpoint.safetensors")), checkpoint_bytes);
+    // So is a fresh run into a directory that holds one.
+    let err = run_online_training(&config, &paths(&init, &b, false), &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("--resume"), "{err}");
+
+    let resumed = run_online_training(&config, &paths(&init, &b, true), &mut |_| {}).unwrap();
+    assert_eq!(resumed.resumed_from, Some(60));
+    assert_eq!(resumed.steps, full.steps);
+    assert_eq!(resumed.updates, full.updates);
+    assert_eq!(resumed.swaps, full.swaps);
+    assert_eq!(resumed.robot, full.robot);
+
+    for file in [
+        "trajectory.jsonl",
+        "laps.csv",
+        "updates.csv",
+        "eval/trajectory.jsonl",
+        "eval/laps.csv",
+    ] {
+        assert_eq!(read(&a.join(file)), read(&b.join(file)), "{file}");
+    }
+    assert_eq!(
+        tensors(&a.join("checkpoint.safetensors")),
+        tensors(&b.join("checkpoint.safetensors"))
+    );
+    assert_eq!(
+        tensors(&a.join("policy.safetensors")),
+        tensors(&b.join("policy.safetensors"))
+    );
+    let robot_actor = |d: &Path| weight_values(&read_run_checkpoint(d).unwrap().robot.actor);
+    assert!(
+        robot_actor(&a) == robot_actor(&b),
+        "the robot's actor differs"
+    );
+    let replay = |d: &Path| {
+        let state = read_run_checkpoint(d).unwrap();
+        read_transitions(&state.replay_file).unwrap().0
+    };
+    let (ra, rb) = (replay(&a), replay(&b));
+    assert!(ra.len() >= 20, "{}", ra.len());
+    assert_eq!(ra, rb);
+    // One replay file per run directory: older ones are removed.
+    let replays = std::fs::read_dir(&b)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .starts_with("replay-")
+        })
+        .count();
+    assert_eq!(replays, 1);
+    for file in [
+        "config.toml",
+        "summary.json",
+        "interventions.svg",
+        "report.json",
+        "eval/summary.json",
+    ] {
+        assert!(b.join(file).is_file(), "{file}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_inputs_are_refused_naming_them_and_write_nothing() {
+    let dir = scratch("bad-inputs");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("run");
+    let missing = dir.join("nope.safetensors");
+    let err =
+        run_online_training(&config(), &paths(&missing, &out, false), &mut |_| {}).unwrap_err();
+    assert!(
+        err.to_string().contains("--init") && err.to_string().contains("nope.safetensors"),
+        "{err}"
+    );
+    assert!(!out.exists());
+
+    let init = dir.join("sacson.safetensors");
+    write_tiny_checkpoint(&init, 3);
+    let mut p = paths(&init, &out, false);
+    p.pednet = Some(dir.join("pednet.safetensors"));
+    let err = run_online_training(&config(), &p, &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("--pednet"), "{err}");
+    assert!(!out.exists());
+
+    // J's pedestrian term needs a PedNet.
+    let mut c = config();
+    c.selfi.objective.pedestrian_weight = 1.0;
+    let err = run_online_training(&c, &paths(&init, &out, false), &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("PedNet"), "{err}");
+    assert!(!out.exists());
+
+    // The camera must render what the policy takes.
+    let mut c = config();
+    c.sim = SimConfig::cpu();
+    let err = run_online_training(&c, &paths(&init, &out, false), &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("16x16"), "{err}");
+    assert!(!out.exists());
+
+    let err = run_online_training(&config(), &paths(&init, &out, true), &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("checkpoint.safetensors"), "{err}");
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
