@@ -357,14 +357,9 @@ impl Checkpoint {
             path: path.to_path_buf(),
             reason,
         };
-        let (_, header) = SafeTensors::read_metadata(bytes)
-            .map_err(|e| corrupt(format!("not a readable safetensors file ({e})")))?;
-        let st = SafeTensors::deserialize(bytes)
-            .map_err(|e| corrupt(format!("not a readable safetensors file ({e})")))?;
-        let map = header
-            .metadata()
-            .clone()
-            .ok_or_else(|| corrupt("no metadata header (not a SELFI checkpoint?)".into()))?;
+        let (st, map) = parse_safetensors(bytes, corrupt)?;
+        let map =
+            map.ok_or_else(|| corrupt("no metadata header (not a SELFI checkpoint?)".into()))?;
         let meta = CheckpointMeta::from_map(path, &map)?;
         let ids: BTreeMap<String, String> = match map.get("param_ids") {
             Some(s) => serde_json::from_str(s)
@@ -636,8 +631,25 @@ impl ModuleMapper for Loader<'_> {
     }
 }
 
-/// FNV-1a 64 over `name bytes, 0, data bytes` of each tensor, in the order given.
-fn checksum<'a>(tensors: impl Iterator<Item = (&'a str, &'a [u8])>) -> u64 {
+/// The tensors of safetensors `bytes` and their `__metadata__` (`None` if
+/// there is none); `corrupt` turns the reason an unreadable file gives into
+/// the caller's error (checkpoints, replay files).
+pub(crate) fn parse_safetensors(
+    bytes: &[u8],
+    corrupt: impl Fn(String) -> LearnError,
+) -> Result<(SafeTensors<'_>, Option<HashMap<String, String>>), LearnError> {
+    let (_, header) = SafeTensors::read_metadata(bytes)
+        .map_err(|e| corrupt(format!("not a readable safetensors file ({e})")))?;
+    let st = SafeTensors::deserialize(bytes)
+        .map_err(|e| corrupt(format!("not a readable safetensors file ({e})")))?;
+    Ok((st, header.metadata().clone()))
+}
+
+/// FNV-1a 64 over `name bytes, 0, data bytes` of each tensor, in name order
+/// (the `checksum` of checkpoints and of replay files).
+pub(crate) fn checksum<'a>(tensors: impl IntoIterator<Item = (&'a str, &'a [u8])>) -> u64 {
+    let mut tensors: Vec<(&str, &[u8])> = tensors.into_iter().collect();
+    tensors.sort_by(|a, b| a.0.cmp(b.0));
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut feed = |bytes: &[u8]| {
         for &b in bytes {

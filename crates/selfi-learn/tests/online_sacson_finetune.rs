@@ -2,59 +2,34 @@
 //! climbing `J_sacson` without reward or critic, ignores the reward, exports
 //! versioned weights, and resumes bit for bit.
 
+mod online_support;
+
 use std::path::Path;
 
-use burn::module::{Module, ModuleVisitor, Param};
-use burn::tensor::Tensor;
+use burn::module::Module;
+use selfi_learn::ActorOutput;
 use selfi_learn::backend::cpu_device;
 use selfi_learn::checkpoint::{Checkpoint, CheckpointMeta, CheckpointWriter};
-use selfi_learn::objective::SacsonObjectiveConfig;
 use selfi_learn::online::{
     Method, SacsonFinetune, SacsonFinetuneConfig, SyntheticShape, Transition, TransitionSource,
     synthetic_transitions,
 };
 use selfi_learn::pednet::PedNetConfig;
 use selfi_learn::pretrain::SACSON_COLUMNS;
-use selfi_learn::{ActorOutput, NetworkPreset, PolicyConfig};
 
-struct Flat(Vec<f32>);
-
-impl ModuleVisitor for Flat {
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        self.0.extend(param.val().try_into_vec_as::<f32>().unwrap());
-    }
-}
-
-fn weights<M: Module>(m: &M) -> Vec<f32> {
-    let mut flat = Flat(Vec::new());
-    m.valid().visit(&mut flat);
-    flat.0
-}
+use online_support::{objective_without_pedestrians, tiny_actor, transitions, weights};
 
 fn method(config: SacsonFinetuneConfig) -> SacsonFinetune {
-    let policy_config = PolicyConfig::from_preset(NetworkPreset::Tiny, ActorOutput::Sequence);
-    let actor = policy_config.init_seeded(&cpu_device(), 1).actor;
+    let (policy_config, actor) = tiny_actor(1);
     SacsonFinetune::new(config, &policy_config, &actor, None, &cpu_device()).unwrap()
 }
 
 fn config() -> SacsonFinetuneConfig {
     SacsonFinetuneConfig {
         learning_rate: 1e-3,
-        objective: SacsonObjectiveConfig {
-            pedestrian_weight: 0.0,
-            ..SacsonObjectiveConfig::default()
-        },
+        objective: objective_without_pedestrians(),
         ..SacsonFinetuneConfig::default()
     }
-}
-
-fn transitions(n: usize, seed: u64) -> Vec<Transition> {
-    let shape = SyntheticShape {
-        feature_dim: 32,
-        points: 24,
-        pedestrians: 0,
-    };
-    synthetic_transitions(n, shape, TransitionSource::Online, seed)
 }
 
 #[test]
@@ -83,7 +58,7 @@ fn fine_tuning_climbs_j_and_ignores_the_reward() {
         losses[0],
         losses[29]
     );
-    assert_eq!(weights(a.actor()), weights(b.actor()));
+    assert_eq!(weights(&a.actor().valid()), weights(&b.actor().valid()));
     assert_eq!(a.updates(), 30);
 }
 
@@ -114,18 +89,20 @@ fn fine_tuning_exports_versioned_actors_and_resumes_bit_for_bit() {
     for _ in 0..2 {
         resumed.update(&batch).unwrap();
     }
-    assert_eq!(weights(straight.actor()), weights(resumed.actor()));
+    assert_eq!(
+        weights(&straight.actor().valid()),
+        weights(&resumed.actor().valid())
+    );
     let exported = resumed.export_actor().unwrap();
     assert_eq!(exported.version, 4);
     let (actor, _) = exported.load_actor(&cpu_device()).unwrap();
-    assert_eq!(weights(&actor), weights(resumed.actor()));
+    assert_eq!(weights(&actor.valid()), weights(&resumed.actor().valid()));
     assert_eq!(resumed.name(), "sacson-ft");
 }
 
 #[test]
 fn the_pedestrian_term_needs_a_pednet_and_runs_with_one() {
-    let policy_config = PolicyConfig::from_preset(NetworkPreset::Tiny, ActorOutput::Sequence);
-    let actor = policy_config.init_seeded(&cpu_device(), 1).actor;
+    let (policy_config, actor) = tiny_actor(1);
     let full = SacsonFinetuneConfig::default();
     let err = SacsonFinetune::new(full.clone(), &policy_config, &actor, None, &cpu_device())
         .unwrap_err()

@@ -3,9 +3,11 @@
 //! smoothing and soft updates, terminated vs truncated, versioned actor
 //! export, checkpoint round trip and bit-for-bit resume.
 
+mod online_support;
+
 use std::path::Path;
 
-use burn::module::{Module, ModuleVisitor, Param};
+use burn::module::Module;
 use burn::tensor::{Tensor, TensorData};
 use selfi_learn::backend::cpu_device;
 use selfi_learn::checkpoint::{Checkpoint, CheckpointMeta, CheckpointWriter};
@@ -16,26 +18,9 @@ use selfi_learn::online::{
 };
 use selfi_learn::pednet::PedNetConfig;
 use selfi_learn::pretrain::step_rng;
-use selfi_learn::{Actor, ActorOutput, Critic, NetworkPreset, PolicyConfig};
+use selfi_learn::{ActorOutput, Critic, NetworkPreset, PolicyConfig};
 
-/// Tiny preset: 32 features.
-const F: usize = 32;
-
-struct Flat(Vec<f32>);
-
-impl ModuleVisitor for Flat {
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        self.0.extend(param.val().try_into_vec_as::<f32>().unwrap());
-    }
-}
-
-/// Every float tensor of `m` (parameters and batch-norm statistics) as
-/// `visit` reads them (what the Polyak update reads).
-fn weights<M: Module>(m: &M) -> Vec<f32> {
-    let mut flat = Flat(Vec::new());
-    m.visit(&mut flat);
-    flat.0
-}
+use online_support::{F, objective_without_pedestrians, tiny_actor, transitions, weights};
 
 /// The weights and biases of a critic's five layers.
 fn linear_params(c: &Critic) -> Vec<f32> {
@@ -45,23 +30,9 @@ fn linear_params(c: &Critic) -> Vec<f32> {
         .collect()
 }
 
-fn policy(seed: u64) -> (PolicyConfig, Actor) {
-    let config = PolicyConfig::from_preset(NetworkPreset::Tiny, ActorOutput::Sequence);
-    let policy = config.init_seeded(&cpu_device(), seed);
-    (config, policy.actor)
-}
-
-/// Pose, geometry and regularization (no PedNet needed).
-fn objective() -> SacsonObjectiveConfig {
-    SacsonObjectiveConfig {
-        pedestrian_weight: 0.0,
-        ..SacsonObjectiveConfig::default()
-    }
-}
-
 fn config() -> SelfiConfig {
     SelfiConfig {
-        objective: objective(),
+        objective: objective_without_pedestrians(),
         q_weight: WSchedule::Constant(1.0),
         critic_output_init_scale: 1.0,
         ..SelfiConfig::default()
@@ -69,17 +40,8 @@ fn config() -> SelfiConfig {
 }
 
 fn selfi(config: SelfiConfig) -> Selfi {
-    let (policy_config, actor) = policy(1);
+    let (policy_config, actor) = tiny_actor(1);
     Selfi::new(config, &policy_config, &actor, None, &cpu_device()).unwrap()
-}
-
-fn transitions(n: usize, seed: u64) -> Vec<Transition> {
-    let shape = SyntheticShape {
-        feature_dim: F,
-        points: 24,
-        pedestrians: 0,
-    };
-    synthetic_transitions(n, shape, TransitionSource::Online, seed)
 }
 
 fn refs(t: &[Transition]) -> Vec<&Transition> {
@@ -391,7 +353,7 @@ fn exported_actor_is_versioned_and_loads_back_with_identical_outputs() {
         .unwrap();
     assert_eq!(robot, learner);
     // Training moved the actor away from what was published before.
-    let (_, fresh) = policy(1);
+    let (_, fresh) = tiny_actor(1);
     let (f, p, r) = input(11);
     assert_ne!(
         fresh
@@ -563,7 +525,7 @@ fn the_full_objective_with_a_pednet_stays_finite_and_the_columns_are_stable() {
     };
     let data = synthetic_transitions(12, shape, TransitionSource::Online, 15);
     let batch = refs(&data);
-    let (policy_config, actor) = policy(2);
+    let (policy_config, actor) = tiny_actor(2);
     let pednet = PedNetConfig::default().init(&cpu_device(), 3).unwrap();
     let c = SelfiConfig {
         objective: SacsonObjectiveConfig::default(),
@@ -643,7 +605,7 @@ fn selfi_starts_from_the_actor_of_a_policy_checkpoint() {
 
 fn config_for_checkpoint() -> SelfiConfig {
     SelfiConfig {
-        objective: objective(),
+        objective: objective_without_pedestrians(),
         ..SelfiConfig::default()
     }
 }

@@ -13,15 +13,82 @@
 //!
 //! Features are plain inputs (the encoder is frozen online), so gradients
 //! reach only the actor (and, discarded, the critic's parameters).
+//!
+//! [`online_actor`] checks and builds what both methods need for it alike:
+//! the sequence actor they start from, its Adam state, `J` and its PedNet.
 
+use burn::module::Module;
+use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
 
-use crate::actor::Actor;
+use crate::actor::{Actor, ActorOutput};
 use crate::critic::Critic;
 use crate::learn_error::LearnError;
-use crate::objective::{SacsonObjective, SacsonTerms};
+use crate::objective::{SacsonObjective, SacsonObjectiveConfig, SacsonTerms};
 use crate::online::online_batch::OnlineBatch;
 use crate::pednet::PedNet;
+use crate::policy::PolicyConfig;
+use crate::pretrain::polyak::polyak_update;
+
+/// What [`online_actor`] built: the trained actor's starting point and
+/// the objective it maximises.
+pub(crate) struct OnlineActor {
+    /// The copy of the starting actor on `device` (train mode).
+    pub(crate) actor: Actor,
+    /// A fresh Adam state for `actor`.
+    pub(crate) optimizer: ModuleOptimizer,
+    /// `J_sacson`.
+    pub(crate) objective: SacsonObjective,
+    /// J's frozen pedestrian model (eval mode).
+    pub(crate) pednet: Option<PedNet>,
+    /// The autodiff version of the device given.
+    pub(crate) device: Device,
+}
+
+/// Checks and builds, the same for SELFI and SACSoN fine-tuning, what their
+/// actor step needs: `policy_config` must be valid with a sequence actor,
+/// and a pedestrian term in `objective` needs a `pednet`; then `J_sacson`
+/// from `objective`, `actor` copied onto the autodiff version of `device`
+/// and a fresh Adam state. `method` names the method in errors (`SELFI`),
+/// `section` its config section (`selfi`).
+///
+/// # Errors
+///
+/// [`LearnError::InvalidConfig`] for an invalid policy config, a
+/// single-step actor, a pedestrian term without a PedNet, or an invalid
+/// objective (named `<section>.objective...`).
+pub(crate) fn online_actor(
+    method: &str,
+    section: &str,
+    policy_config: &PolicyConfig,
+    actor: &Actor,
+    objective: SacsonObjectiveConfig,
+    pednet: Option<PedNet>,
+    device: &Device,
+) -> Result<OnlineActor, LearnError> {
+    policy_config.validate()?;
+    if policy_config.actor.output != ActorOutput::Sequence {
+        return Err(LearnError::InvalidConfig(format!(
+            "{method} needs a sequence actor (8 x (v, omega)); the policy has a single-step actor"
+        )));
+    }
+    if objective.pedestrian_weight > 0.0 && pednet.is_none() {
+        return Err(LearnError::InvalidConfig(format!(
+            "{section}.objective.pedestrian_weight is {} but no PedNet was given (load one, or set the weight to 0)",
+            objective.pedestrian_weight
+        )));
+    }
+    let objective = SacsonObjective::new(objective)
+        .map_err(|e| LearnError::InvalidConfig(format!("{section}.objective: {e}")))?;
+    let device = device.clone().autodiff();
+    Ok(OnlineActor {
+        actor: polyak_update(policy_config.actor.init(&device), actor, 1.0),
+        optimizer: AdamConfig::new().init(),
+        objective,
+        pednet: pednet.map(|p| p.valid()),
+        device,
+    })
+}
 
 /// The learned part of the hybrid objective: `w Qbar_1(s, tau)`.
 #[derive(Debug, Clone, Copy)]

@@ -39,11 +39,11 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use safetensors::tensor::{Dtype, TensorView};
 use selfi_core::constants::{HORIZON, TRACK_LENGTH};
 use selfi_data::{CLOUD_CAPACITY, TRACK_CAPACITY};
 
-use crate::checkpoint::write_atomic;
+use crate::checkpoint::{checksum, parse_safetensors, write_atomic};
 use crate::learn_error::LearnError;
 use crate::objective::ObjectiveSample;
 use crate::online::transition::{Transition, TransitionSource};
@@ -68,24 +68,6 @@ type Column = (&'static str, Dtype, Vec<usize>, Vec<u8>);
 
 fn f32_bytes(values: impl IntoIterator<Item = f32>) -> Vec<u8> {
     values.into_iter().flat_map(f32::to_le_bytes).collect()
-}
-
-/// FNV-1a 64 over `name, 0, bytes` of each tensor, names sorted.
-fn checksum<'a>(mut tensors: Vec<(&'a str, &'a [u8])>) -> u64 {
-    tensors.sort_by(|a, b| a.0.cmp(b.0));
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut feed = |bytes: &[u8]| {
-        for &b in bytes {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    };
-    for (name, data) in tensors {
-        feed(name.as_bytes());
-        feed(&[0]);
-        feed(data);
-    }
-    h
 }
 
 /// The safetensors bytes of `transitions` (see the module docs).
@@ -234,8 +216,7 @@ pub fn transitions_to_bytes(
     let sum = checksum(
         columns
             .iter()
-            .map(|(name, _, _, bytes)| (*name, bytes.as_slice()))
-            .collect(),
+            .map(|(name, _, _, bytes)| (*name, bytes.as_slice())),
     );
     let meta: HashMap<String, String> = [
         ("format", REPLAY_FORMAT.to_string()),
@@ -299,14 +280,8 @@ pub fn transitions_from_bytes(
         path: path.to_path_buf(),
         reason: format!("replay file: {reason}"),
     };
-    let (_, parsed) = SafeTensors::read_metadata(bytes)
-        .map_err(|e| corrupt(format!("not a readable safetensors file ({e})")))?;
-    let st = SafeTensors::deserialize(bytes)
-        .map_err(|e| corrupt(format!("not a readable safetensors file ({e})")))?;
-    let meta = parsed
-        .metadata()
-        .clone()
-        .ok_or_else(|| corrupt("no metadata header".into()))?;
+    let (st, meta) = parse_safetensors(bytes, corrupt)?;
+    let meta = meta.ok_or_else(|| corrupt("no metadata header".into()))?;
     let get = |key: &str| {
         meta.get(key)
             .ok_or_else(|| corrupt(format!("metadata key `{key}` is missing")))
@@ -329,7 +304,7 @@ pub fn transitions_from_bytes(
         )));
     }
     let named = st.tensors();
-    let actual = checksum(named.iter().map(|(n, v)| (n.as_str(), v.data())).collect());
+    let actual = checksum(named.iter().map(|(n, v)| (n.as_str(), v.data())));
     if *get("checksum")? != format!("{actual:016x}") {
         return Err(corrupt(format!(
             "checksum mismatch (header {}, data {actual:016x}): the file is damaged",

@@ -12,17 +12,16 @@
 
 use std::fmt;
 
-use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
 use selfi_core::constants::FOOTPRINT_RADIUS;
 use serde::{Deserialize, Serialize};
 
-use crate::actor::{Actor, ActorOutput};
+use crate::actor::Actor;
 use crate::checkpoint::{Checkpoint, CheckpointWriter};
 use crate::learn_error::LearnError;
 use crate::objective::{SacsonObjective, SacsonObjectiveConfig};
-use crate::online::actor_objective::actor_objective;
+use crate::online::actor_objective::{OnlineActor, actor_objective, online_actor};
 use crate::online::method::{ActorWeights, Method, UpdateStats};
 use crate::online::method_checkpoint::{
     add_counter, add_optimizer_state, load_counter, load_optimizer_state,
@@ -31,7 +30,6 @@ use crate::online::online_batch::OnlineBatch;
 use crate::online::transition::Transition;
 use crate::pednet::PedNet;
 use crate::policy::{Policy, PolicyConfig};
-use crate::pretrain::polyak::polyak_update;
 use crate::pretrain::sacson_trainer::SACSON_COLUMNS;
 
 /// Prefix of the method's tensors in a checkpoint.
@@ -127,29 +125,28 @@ impl SacsonFinetune {
         device: &Device,
     ) -> Result<Self, LearnError> {
         config.validate()?;
-        policy_config.validate()?;
-        if policy_config.actor.output != ActorOutput::Sequence {
-            return Err(LearnError::InvalidConfig(
-                "SACSoN fine-tuning needs a sequence actor; the policy has a single-step actor"
-                    .into(),
-            ));
-        }
-        if config.objective.pedestrian_weight > 0.0 && pednet.is_none() {
-            return Err(LearnError::InvalidConfig(format!(
-                "sacson_ft.objective.pedestrian_weight is {} but no PedNet was given",
-                config.objective.pedestrian_weight
-            )));
-        }
-        let objective = SacsonObjective::new(config.objective)
-            .map_err(|e| LearnError::InvalidConfig(format!("sacson_ft.objective: {e}")))?;
-        let device = device.clone().autodiff();
+        let OnlineActor {
+            actor,
+            optimizer,
+            objective,
+            pednet,
+            device,
+        } = online_actor(
+            "SACSoN fine-tuning",
+            "sacson_ft",
+            policy_config,
+            actor,
+            config.objective,
+            pednet,
+            device,
+        )?;
         Ok(Self {
-            actor: polyak_update(policy_config.actor.init(&device), actor, 1.0),
             config,
             policy_config: policy_config.clone(),
-            optimizer: AdamConfig::new().init(),
+            actor,
+            optimizer,
             objective,
-            pednet: pednet.map(|p| p.valid()),
+            pednet,
             device,
             updates: 0,
         })

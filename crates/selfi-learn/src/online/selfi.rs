@@ -45,7 +45,7 @@
 
 use std::fmt;
 
-use burn::module::{Module, Param};
+use burn::module::Param;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
 use rand_chacha::ChaCha8Rng;
@@ -56,7 +56,7 @@ use crate::checkpoint::{Checkpoint, CheckpointWriter};
 use crate::critic::{Critic, CriticConfig, TwinCritic};
 use crate::learn_error::LearnError;
 use crate::objective::SacsonObjective;
-use crate::online::actor_objective::{CriticTerm, actor_objective};
+use crate::online::actor_objective::{CriticTerm, OnlineActor, actor_objective, online_actor};
 use crate::online::method::{ActorWeights, Method, UpdateStats};
 use crate::online::method_checkpoint::{
     add_counter, add_optimizer_state, load_counter, load_optimizer_state,
@@ -198,31 +198,28 @@ impl Selfi {
         device: &Device,
     ) -> Result<Self, LearnError> {
         config.validate()?;
-        policy_config.validate()?;
-        if policy_config.actor.output != ActorOutput::Sequence {
-            return Err(LearnError::InvalidConfig(
-                "SELFI needs a sequence actor (8 x (v, omega)); the policy has a single-step actor"
-                    .into(),
-            ));
-        }
-        if config.objective.pedestrian_weight > 0.0 && pednet.is_none() {
-            return Err(LearnError::InvalidConfig(format!(
-                "selfi.objective.pedestrian_weight is {} but no PedNet was given (load one, or set the weight to 0)",
-                config.objective.pedestrian_weight
-            )));
-        }
-        let objective = SacsonObjective::new(config.objective)
-            .map_err(|e| LearnError::InvalidConfig(format!("selfi.objective: {e}")))?;
-        let device = device.clone().autodiff();
+        let OnlineActor {
+            actor: online,
+            optimizer: actor_optimizer,
+            objective,
+            pednet,
+            device,
+        } = online_actor(
+            "SELFI",
+            "selfi",
+            policy_config,
+            actor,
+            config.objective,
+            pednet,
+            device,
+        )?;
         let plain = device.clone().without_autodiff();
         let critic_config = policy_config.preset().map_or_else(
             || CriticConfig::new(policy_config.actor.feature_dim, ActorOutput::Sequence),
             |p| p.critic(ActorOutput::Sequence),
         );
         critic_config.validate()?;
-        let actor_config = &policy_config.actor;
-        let online_actor = polyak_update(actor_config.init(&device), actor, 1.0);
-        let target_actor = polyak_update(actor_config.init(&plain), actor, 1.0);
+        let target_actor = polyak_update(policy_config.actor.init(&plain), actor, 1.0);
         let critic = reseed(critic_config.init_twin(&device), config.seed);
         let scale = config.critic_output_init_scale;
         let critic = TwinCritic {
@@ -234,14 +231,14 @@ impl Selfi {
             config,
             policy_config: policy_config.clone(),
             critic_config,
-            actor: online_actor,
+            actor: online,
             target_actor,
             critic,
             target_critic,
-            actor_optimizer: AdamConfig::new().init(),
+            actor_optimizer,
             critic_optimizer: AdamConfig::new().init(),
             objective,
-            pednet: pednet.map(|p| p.valid()),
+            pednet,
             device,
             plain,
             updates: 0,

@@ -125,7 +125,7 @@ pub fn resume_step(checkpoint: &Checkpoint, config: &PretrainConfig) -> Result<u
             o.remove("steps");
         }
     }
-    if let Some(field) = first_difference("", &stored, &wanted) {
+    if let Some(field) = first_difference("config", &stored, &wanted) {
         return Err(resume(format!(
             "it was written with another config: `{field}` differs (stored {}, requested {})",
             lookup(&stored, &field),
@@ -140,7 +140,24 @@ pub fn resume_step(checkpoint: &Checkpoint, config: &PretrainConfig) -> Result<u
         .ok_or_else(|| resume(format!("no `{STEP_COUNTER}` counter")))
 }
 
-fn first_difference(prefix: &str, a: &serde_json::Value, b: &serde_json::Value) -> Option<String> {
+/// The dotted path (`objective.pose_weight`) of the first place, keys in
+/// sorted order, where the JSON values `a` and `b` differ: a key on one side
+/// only, or unequal values; `root` when the roots themselves differ (not
+/// both objects). `None` when they are equal.
+pub(crate) fn first_difference(
+    root: &str,
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+) -> Option<String> {
+    difference_below("", root, a, b)
+}
+
+fn difference_below(
+    prefix: &str,
+    root: &str,
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+) -> Option<String> {
     match (a, b) {
         (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
             let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
@@ -153,21 +170,19 @@ fn first_difference(prefix: &str, a: &serde_json::Value, b: &serde_json::Value) 
                     format!("{prefix}.{k}")
                 };
                 match (x.get(k), y.get(k)) {
-                    (Some(u), Some(v)) => first_difference(&path, u, v),
+                    (Some(u), Some(v)) => difference_below(&path, root, u, v),
                     _ => Some(path),
                 }
             })
         }
         _ if a == b => None,
-        _ => Some(if prefix.is_empty() {
-            "config".into()
-        } else {
-            prefix.into()
-        }),
+        _ if prefix.is_empty() => Some(root.into()),
+        _ => Some(prefix.into()),
     }
 }
 
-fn lookup(v: &serde_json::Value, path: &str) -> String {
+/// The value at dotted `path` in `v` as JSON text, `nothing` where there is none.
+pub(crate) fn lookup(v: &serde_json::Value, path: &str) -> String {
     path.split('.')
         .try_fold(v, |v, k| v.get(k))
         .map_or_else(|| "nothing".into(), ToString::to_string)
@@ -181,8 +196,14 @@ mod tests {
     fn differences_are_named_by_path() {
         let a = serde_json::json!({"x": 1, "o": {"a": 1.0, "b": 2}});
         let b = serde_json::json!({"x": 1, "o": {"a": 1.5, "b": 2}});
-        assert_eq!(first_difference("", &a, &b).as_deref(), Some("o.a"));
-        assert_eq!(first_difference("", &a, &a), None);
+        assert_eq!(first_difference("config", &a, &b).as_deref(), Some("o.a"));
+        assert_eq!(first_difference("config", &a, &a), None);
+        let absent = serde_json::Value::Null;
+        assert_eq!(
+            first_difference("config", &absent, &a).as_deref(),
+            Some("config")
+        );
+        assert_eq!(first_difference("", &absent, &a).as_deref(), Some(""));
         assert_eq!(lookup(&b, "o.a"), "1.5");
     }
 }

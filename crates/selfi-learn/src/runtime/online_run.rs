@@ -64,6 +64,7 @@ use crate::checkpoint::Checkpoint;
 use crate::online::{Method, ReplayBuffer, offline_transitions};
 use crate::policy::{Policy, PolicyConfig};
 use crate::policy_controller::PolicyController;
+use crate::pretrain::train_state::{first_difference, lookup};
 use crate::pretrain::{LoadedDataset, load_pednet};
 use crate::runtime::in_process::{InProcessLearnerLink, InProcessRobotLink, in_process_link};
 use crate::runtime::learner_role::{LearnerConfig, LearnerRole};
@@ -346,29 +347,6 @@ fn strip(value: &mut serde_json::Value, dotted: &str) {
     }
 }
 
-fn first_difference(prefix: &str, a: &serde_json::Value, b: &serde_json::Value) -> Option<String> {
-    match (a, b) {
-        (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
-            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
-            keys.sort();
-            keys.dedup();
-            keys.into_iter().find_map(|k| {
-                let path = if prefix.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{prefix}.{k}")
-                };
-                match (x.get(k), y.get(k)) {
-                    (Some(u), Some(v)) => first_difference(&path, u, v),
-                    _ => Some(path),
-                }
-            })
-        }
-        _ if a == b => None,
-        _ => Some(prefix.to_string()),
-    }
-}
-
 /// Refuses a checkpoint written by another configuration or other inputs.
 fn check_resumable(
     stored: &serde_json::Value,
@@ -389,19 +367,11 @@ fn check_resumable(
     }
     match first_difference("", &stored, &wanted) {
         None => Ok(()),
-        Some(field) => {
-            let show = |v: &serde_json::Value| {
-                field
-                    .split('.')
-                    .try_fold(v, |v, k| v.get(k))
-                    .map_or_else(|| "nothing".into(), ToString::to_string)
-            };
-            Err(RuntimeError::Resume(format!(
-                "the checkpoint was written with another configuration: `{field}` is {} there, {} now",
-                show(&stored),
-                show(&wanted)
-            )))
-        }
+        Some(field) => Err(RuntimeError::Resume(format!(
+            "the checkpoint was written with another configuration: `{field}` is {} there, {} now",
+            lookup(&stored, &field),
+            lookup(&wanted, &field)
+        ))),
     }
 }
 
