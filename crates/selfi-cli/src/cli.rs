@@ -133,11 +133,11 @@ pub struct DemoArgs {
     /// source tree).
     #[arg(long)]
     pub assets: Option<PathBuf>,
-    /// SELFI online training laps on env1 (default: 3).
-    #[arg(long, default_value_t = 3)]
+    /// SELFI online training laps on env1 (default: 5).
+    #[arg(long, default_value_t = 5)]
     pub train_laps: usize,
-    /// Evaluation laps before and after (default: 2).
-    #[arg(long, default_value_t = 2)]
+    /// Evaluation laps before and after (default: 3).
+    #[arg(long, default_value_t = 3)]
     pub eval_laps: usize,
 }
 
