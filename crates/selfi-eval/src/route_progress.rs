@@ -90,6 +90,10 @@ pub struct ProgressTracker {
     route: RoutePolyline,
     /// Cumulative arc length (m), may exceed one lap.
     cumulative: f32,
+    /// Laps completed: the most whole laps `cumulative` has reached. Driving
+    /// back across the start line does not take a completed lap back, so the
+    /// count (and the `lap` field of the trajectory log) never decreases.
+    laps: usize,
     /// Search window around the last projection (m).
     window: f32,
 }
@@ -101,6 +105,7 @@ impl ProgressTracker {
         Self {
             route,
             cumulative: 0.0,
+            laps: 0,
             window,
         }
     }
@@ -115,14 +120,21 @@ impl ProgressTracker {
         self.cumulative
     }
 
-    /// Completed laps.
+    /// Completed laps: the highest `floor(cumulative / L)` reached so far
+    /// (never decreases).
     pub fn laps(&self) -> usize {
-        (self.cumulative / self.route.length()).floor().max(0.0) as usize
+        self.laps
+    }
+
+    fn note_laps(&mut self) {
+        let whole = (self.cumulative / self.route.length()).floor().max(0.0) as usize;
+        self.laps = self.laps.max(whole);
     }
 
     /// Set the cumulative progress (m), e.g. after the robot was carried.
     pub fn jump_to(&mut self, cumulative: f32) {
         self.cumulative = cumulative;
+        self.note_laps();
     }
 
     /// Update with the robot position; returns `(cumulative progress, distance to route)`.
@@ -152,6 +164,7 @@ impl ProgressTracker {
         match best {
             Some((ds, d)) => {
                 self.cumulative += ds;
+                self.note_laps();
                 (self.cumulative, d)
             }
             None => (self.cumulative, self.route.distance(p)),
@@ -171,6 +184,29 @@ mod tests {
             Point2::new(0.0, 10.0),
             Point2::new(0.0, 0.0),
         ])
+    }
+
+    #[test]
+    fn driving_back_across_the_start_does_not_take_a_lap_back() {
+        let mut t = ProgressTracker::new(square(), 3.0);
+        // Once around the 40 m square, 1 m past the start...
+        let mut path: Vec<Point2<f32>> = (1..=10).map(|i| Point2::new(i as f32, 0.0)).collect();
+        path.extend((1..=10).map(|i| Point2::new(10.0, i as f32)));
+        path.extend((1..=10).map(|i| Point2::new(10.0 - i as f32, 10.0)));
+        path.extend((1..=10).map(|i| Point2::new(0.0, 10.0 - i as f32)));
+        path.push(Point2::new(1.0, 0.0));
+        for p in &path {
+            t.update(*p);
+        }
+        assert_eq!(t.laps(), 1);
+        assert!((t.cumulative() - 41.0).abs() < 1e-3, "{}", t.cumulative());
+        // ...then 2 m back across the start line: progress goes down, the lap stays.
+        t.update(Point2::new(0.0, 1.0));
+        assert!(t.cumulative() < 40.0, "{}", t.cumulative());
+        assert_eq!(t.laps(), 1);
+        // Forward again: still one lap until the next full loop.
+        t.update(Point2::new(2.0, 0.0));
+        assert_eq!(t.laps(), 1);
     }
 
     #[test]
