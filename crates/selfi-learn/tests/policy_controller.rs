@@ -6,9 +6,7 @@ use burn::module::Module;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use selfi_core::constants::TRACK_LENGTH;
-use selfi_core::{
-    Action, CameraFrame, DepthScan, Events, ImuReading, Observation, OdometryReading, Pose2,
-};
+use selfi_core::{Action, CameraFrame, Observation, Pose2};
 use selfi_learn::{ActorOutput, NetworkPreset, PolicyConfig, PolicyController, cpu_device};
 use selfi_nav::{ControlInput, Controller};
 
@@ -22,21 +20,8 @@ fn random_frame(rng: &mut ChaCha8Rng, size: usize) -> CameraFrame {
 fn input(rng: &mut ChaCha8Rng, size: usize, previous_action: Action) -> ControlInput {
     ControlInput {
         observation: Observation {
-            time: 0.0,
             frame: random_frame(rng, size),
-            depth: DepthScan {
-                azimuths: vec![],
-                ranges: vec![],
-            },
-            odometry: OdometryReading {
-                pose: Pose2::identity(),
-                session: 0,
-            },
-            markers: vec![],
-            pedestrians: vec![],
-            imu: ImuReading::default(),
-            bumper: false,
-            events: Events::default(),
+            ..Observation::empty(size)
         },
         pose: Pose2::identity(),
         current_node: 0,

@@ -207,29 +207,10 @@ mod tests {
     #[test]
     fn from_control_input_copies_the_estimates() {
         use nalgebra::Vector2;
-        use selfi_core::{
-            Action, CameraFrame, DepthScan, Events, ImuReading, Observation, OdometryReading,
-            Pose2, pose_from_xyt,
-        };
+        use selfi_core::{Action, CameraFrame, Observation, Pose2, pose_from_xyt};
         use selfi_nav::PedestrianTrack;
         let input = ControlInput {
-            observation: Observation {
-                time: 0.0,
-                frame: CameraFrame::black(2),
-                depth: DepthScan {
-                    azimuths: vec![],
-                    ranges: vec![],
-                },
-                odometry: OdometryReading {
-                    pose: Pose2::identity(),
-                    session: 0,
-                },
-                markers: vec![],
-                pedestrians: vec![],
-                imu: ImuReading::default(),
-                bumper: false,
-                events: Events::default(),
-            },
+            observation: Observation::empty(2),
             pose: Pose2::identity(),
             current_node: 0,
             goal_index: 1,
