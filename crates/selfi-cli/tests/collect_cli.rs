@@ -1,4 +1,5 @@
-//! `selfi collect`: a tiny collection prints its summary; a foreign
+//! `selfi collect`: a tiny collection prints its summary (and plain progress
+//! lines off a terminal); a foreign
 //! directory and a dataset of another seed are refused without changes.
 
 use std::path::PathBuf;
@@ -39,6 +40,16 @@ fn collect_tiny_then_refuse_foreign_and_mismatched_directories() {
     }
     assert!(out.join("manifest.json").is_file());
     assert!(out.join("chunk-000004.safetensors").is_file());
+    // stderr is a pipe, not a terminal: progress comes as plain lines.
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let progress: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.contains("/300 steps)"))
+        .collect();
+    assert!(
+        progress.len() >= 10 && progress.iter().any(|l| l.contains(" 0 % (0/300")),
+        "expected a progress line every 5 %, got:\n{stderr}"
+    );
 
     // Same command again: nothing left to do.
     let again = selfi()

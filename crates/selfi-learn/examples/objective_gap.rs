@@ -3,8 +3,13 @@
 //!
 //! ```text
 //! cargo run --release -p selfi-learn --example objective_gap -- \
-//!     POLICY.safetensors PEDNET.safetensors DATA_DIR [BATCHES [ITERS]]
+//!     POLICY.safetensors PEDNET.safetensors DATA_DIR [BATCHES [ITERS [V,OMEGA]]]
 //! ```
+//!
+//! With `V,OMEGA`, every sample's previous action (actor input and `r^reg`)
+//! is replaced by that action. The printed mean first action of each plan
+//! then shows how much the policy follows its previous action against how
+//! much `J` itself asks for it (through the smoothness term).
 //!
 //! For hindsight batches drawn as in pre-training, three plans are scored:
 //!
@@ -38,6 +43,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let batches: u64 = args.get(4).map(|s| s.parse()).transpose()?.unwrap_or(8);
     let iters: usize = args.get(5).map(|s| s.parse()).transpose()?.unwrap_or(300);
+    let prev_override: Option<[f32; 2]> = args
+        .get(6)
+        .map(|s| -> Result<[f32; 2], Box<dyn std::error::Error>> {
+            let (v, w) = s.split_once(',').ok_or("previous action must be V,OMEGA")?;
+            Ok([v.parse()?, w.parse()?])
+        })
+        .transpose()?;
     let device = cpu_device();
     let train_device = cpu_training_device();
     let (policy, config) = Policy::load(&PathBuf::from(&args[1]), &device)?;
@@ -53,10 +65,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut sums = [[0.0f64; 5]; 3];
     // Pose term by goal distance bin (< 1, 1-2, 2-3, >= 3 m): [plan][bin] (sum, n).
     let mut by_dist = [[(0.0f64, 0usize); 4]; 3];
+    // Mean first action (v, omega) of each plan.
+    let mut first = [[0.0f64; 2]; 3];
     for b in 0..batches {
         let mut rng = step_rng(12345, b);
         let picks = sampler.draw(&mut rng, BATCH);
-        let host = host_batch(&data, &picks, config.input_size(), false);
+        let mut host = host_batch(&data, &picks, config.input_size(), false);
+        if let Some(a) = prev_override {
+            for (i, sample) in host.objective.iter_mut().enumerate() {
+                sample.prev_action = a;
+                host.prev_action[2 * i] = a[0];
+                host.prev_action[2 * i + 1] = a[1];
+            }
+        }
         let inputs = DeviceBatch::new(&host, 0.5, &device)?;
         let objective_inputs = DeviceBatch::objective_inputs(&host, &device)?;
         let tau = policy.forward(inputs.images, inputs.prev_action, inputs.robot_radius);
@@ -91,6 +112,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         for (k, plan) in [&policy_plan, &straight, &oracle].into_iter().enumerate() {
+            let steps = dims[1];
+            for a in plan.chunks_exact(2 * steps) {
+                first[k][0] += f64::from(a[0]) / (BATCH as f64 * batches as f64);
+                first[k][1] += f64::from(a[1]) / (BATCH as f64 * batches as f64);
+            }
             let t = Tensor::<3>::from_data(TensorData::new(plan.clone(), dims), &device);
             let terms = objective.evaluate(t, &objective_inputs, Some(&pednet))?;
             let pose: Vec<f32> = terms.pose.clone().into_data().try_to_vec()?;
@@ -121,6 +147,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|v| format!("{:8.3}", v / batches as f64))
             .collect();
         println!("{name:8} {}", r.join(" "));
+    }
+    for (name, a) in names.iter().zip(&first) {
+        println!(
+            "{name:8} mean first action v {:.3} m/s, omega {:+.3} rad/s",
+            a[0], a[1]
+        );
     }
     println!("pose term by goal distance   <1 m     1-2 m    2-3 m    >=3 m");
     for (name, bins) in names.iter().zip(&by_dist) {

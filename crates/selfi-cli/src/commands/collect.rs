@@ -4,11 +4,11 @@
 use std::ops::ControlFlow;
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use selfi_data::{CollectConfig, CollectPhase, CollectPreset, collect};
 
 use crate::cli::CollectArgs;
 use crate::config_file::load_toml;
+use crate::progress::StepProgress;
 
 /// The configuration of `args`: the preset (or `--config`), then the flags.
 fn resolve(args: &CollectArgs) -> Result<CollectConfig> {
@@ -53,30 +53,31 @@ pub fn run(args: CollectArgs) -> Result<()> {
         args.out.display(),
         config.chunk_steps
     );
-    let bar = ProgressBar::new(config.target_steps);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps, {msg}",
-        )
-        .expect("valid template"),
+    let mut bar = StepProgress::new(
+        config.target_steps,
+        "steps",
+        "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps, {msg}",
     );
     let report = collect(&config, &args.out, &mut |p| {
-        bar.set_position(p.steps);
         match p.phase {
-            CollectPhase::Mapping => bar.set_message(format!(
-                "{:.0} steps/s, episode {}: generating a building and recording its map",
-                p.steps_per_second, p.episode
-            )),
-            CollectPhase::Driving if p.new_steps % 16 == 0 => bar.set_message(format!(
-                "{:.0} steps/s, episode {} in {}",
-                p.steps_per_second, p.episode, p.building
-            )),
+            CollectPhase::Mapping => bar.update(p.steps, || {
+                format!(
+                    "{:.0} steps/s, episode {}: generating a building and recording its map",
+                    p.steps_per_second, p.episode
+                )
+            }),
+            CollectPhase::Driving if p.new_steps % 16 == 0 => bar.update(p.steps, || {
+                format!(
+                    "{:.0} steps/s, episode {} in {}",
+                    p.steps_per_second, p.episode, p.building
+                )
+            }),
             CollectPhase::Driving => {}
         }
         ControlFlow::Continue(())
     })
     .with_context(|| format!("collection into {} failed", args.out.display()))?;
-    bar.finish_and_clear();
+    bar.finish();
     let s = &report.summary;
     let wall = report.wall_time.as_secs_f64();
     if report.resumed_from > 0 {

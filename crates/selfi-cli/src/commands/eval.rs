@@ -11,7 +11,7 @@ use selfi_sim::scenario::Scenario;
 
 use crate::cli::{EvalArgs, RunArgs};
 use crate::config_file::load_toml;
-use crate::progress::{eval_bar, on_eval_progress};
+use crate::progress::{laps_bar, on_eval_progress};
 
 /// Apply `--config` then the flags of `args` to `config`.
 pub fn apply_run_args(config: &mut EvalConfig, args: &RunArgs) -> Result<()> {
@@ -111,11 +111,11 @@ pub fn evaluate(config: &EvalConfig, out: &Path, force: bool) -> Result<EvalRepo
         out.display()
     );
     println!("{}", config.to_toml());
-    let bar = eval_bar(config.episode.laps);
+    let mut bar = laps_bar(config.episode.laps);
     let report = run_evaluation(config, &scenario, controller.as_mut(), out, &mut |p| {
-        on_eval_progress(&bar, p)
+        on_eval_progress(&mut bar, p)
     })?;
-    bar.finish_and_clear();
+    bar.finish();
     print_report(config, &report);
     Ok(report)
 }

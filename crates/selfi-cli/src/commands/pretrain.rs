@@ -4,12 +4,12 @@
 //! [`selfi_learn::pretrain::run_pretrain`] with a progress bar.
 
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
 use selfi_learn::NetworkPreset;
 use selfi_learn::pretrain::{PretrainConfig, PretrainMethod, run_pretrain};
 
 use crate::cli::PretrainArgs;
 use crate::config_file::load_toml;
+use crate::progress::StepProgress;
 
 /// Runs `selfi pretrain`.
 pub fn run(args: PretrainArgs) -> Result<()> {
@@ -41,22 +41,18 @@ pub fn run(args: PretrainArgs) -> Result<()> {
         "resolved config:\n{}",
         serde_json::to_string_pretty(&config.to_json())?
     );
-    let bar = ProgressBar::new(config.steps);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps (eta {eta}) {msg}",
-        )
-        .expect("valid template"),
+    let mut bar = StepProgress::new(
+        config.steps,
+        "steps",
+        "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps (eta {eta}) {msg}",
     );
     let report = run_pretrain(&config, &args.data, &args.out, args.resume, &mut |p| {
-        bar.set_position(p.step);
-        bar.set_message(format!(
-            "{:.1} samples/s, loss {:.4}",
-            p.samples_per_second, p.loss
-        ));
+        bar.update(p.step, || {
+            format!("{:.1} samples/s, loss {:.4}", p.samples_per_second, p.loss)
+        });
     })
     .with_context(|| format!("pretrain {} on {}", config.method, args.data.display()))?;
-    bar.finish_and_clear();
+    bar.finish();
     println!("{}", serde_json::to_string_pretty(&report)?);
     if let Some(e) = report.pednet {
         println!(

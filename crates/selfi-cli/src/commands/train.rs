@@ -6,8 +6,8 @@
 
 use std::path::Path;
 
+use crate::progress::{StepProgress, lap_position, laps_bar};
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
 use selfi_eval::paper_table::{EXTRAS, TABLE_I, TableRow, render_markdown_table};
 use selfi_learn::Checkpoint;
 use selfi_learn::runtime::{
@@ -79,16 +79,7 @@ fn match_camera_to_policy(config: &mut OnlineConfig, init: &Path) -> Result<()> 
     Ok(())
 }
 
-fn bar(laps: usize) -> ProgressBar {
-    let bar = ProgressBar::new((laps * 100) as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {msg}")
-            .expect("valid template"),
-    );
-    bar
-}
-
-fn on_progress(bar: &ProgressBar, p: OnlineProgress) {
+fn on_progress(bar: &mut StepProgress, p: OnlineProgress) {
     match p {
         OnlineProgress::OfflineTransitions(done, total) => {
             bar.set_message(format!("encoding the offline dataset: {done}/{total}"));
@@ -107,13 +98,14 @@ fn on_progress(bar: &ProgressBar, p: OnlineProgress) {
             actor_version,
             updates,
         } => {
-            bar.set_position((laps as f32 * 100.0 + lap_fraction * 100.0) as u64);
-            bar.set_message(format!(
-                "training lap {}/{of_laps} ({:.0}%), step {step}, robot time {:.0} s, {interventions} interventions, {updates} updates, actor v{actor_version}",
-                (laps + 1).min(of_laps),
-                lap_fraction * 100.0,
-                robot_time
-            ));
+            bar.update(lap_position(laps, lap_fraction), || {
+                format!(
+                    "training lap {}/{of_laps} ({:.0}%), step {step}, robot time {:.0} s, {interventions} interventions, {updates} updates, actor v{actor_version}",
+                    (laps + 1).min(of_laps),
+                    lap_fraction * 100.0,
+                    robot_time
+                )
+            });
         }
         OnlineProgress::Scoring => bar.set_message("scoring the training laps"),
         OnlineProgress::Evaluation(e) => crate::progress::on_eval_progress(bar, e),
@@ -186,9 +178,9 @@ pub fn train(args: &TrainArgs) -> Result<(OnlineConfig, OnlineReport)> {
         args.out.join("config.toml").display()
     );
     println!("{}", config.to_toml());
-    let bar = bar(config.episode.laps);
-    let report = run_online_training(&config, &paths, &mut |p| on_progress(&bar, p));
-    bar.finish_and_clear();
+    let mut bar = laps_bar(config.episode.laps);
+    let report = run_online_training(&config, &paths, &mut |p| on_progress(&mut bar, p));
+    bar.finish();
     let report = report.with_context(|| {
         format!(
             "train {} on {} into {}",

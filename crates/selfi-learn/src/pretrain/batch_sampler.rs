@@ -1,12 +1,13 @@
 //! Hindsight-goal sampling (SPEC S7.2): which rows a batch is made of.
 //!
 //! An **anchor** is a row `t` with a full frame history `t-6..t` and at least
-//! one future row `t + min_steps` in its trajectory ([`Segment`]: same
-//! episode, same odometry session, consecutive steps). A draw picks an anchor
-//! uniformly, then the goal offset `k` uniformly from
-//! `min_steps..=min(max_steps, rows left in the trajectory)`; the goal image is
-//! the frame of `t + k`, the goal pose the odometry pose of `t + k` in the
-//! robot frame of `t`.
+//! one admissible goal offset `k`: `min_steps <= k <= max_steps`, the row
+//! `t + k` in the same trajectory ([`Segment`]: same episode, same odometry
+//! session, consecutive steps), and its odometry position at least
+//! `min_goal_distance` from that of `t`. A draw picks an anchor uniformly,
+//! then `k` uniformly among its admissible offsets; the goal image is the
+//! frame of `t + k`, the goal pose the odometry pose of `t + k` in the robot
+//! frame of `t`.
 //!
 //! **Determinism**: the batch of optimiser step `s` depends only on
 //! `(seed, s)` ([`step_rng`]), so a resumed run draws exactly the batches the
@@ -50,8 +51,9 @@ impl HindsightPick {
 /// The anchors of a dataset and the goal-offset range.
 #[derive(Debug, Clone)]
 pub struct HindsightSampler {
-    /// `(row, largest allowed k)` of each anchor.
-    anchors: Vec<(usize, usize)>,
+    /// `(row, admissible offsets)` of each anchor: bit `k` set when `t + k`
+    /// may be the goal.
+    anchors: Vec<(usize, u64)>,
     config: HindsightConfig,
 }
 
@@ -70,8 +72,10 @@ impl HindsightSampler {
         require_next: bool,
     ) -> Result<Self, PretrainError> {
         let min = config.min_steps as usize;
-        let max = config.max_steps as usize;
+        let max = (config.max_steps as usize).min(63);
+        let min_distance = config.min_goal_distance;
         let mut anchors = Vec::new();
+        let mut short_goals = 0usize;
         for s in data.segments() {
             for i in PAST_FRAMES..s.len {
                 let left = s.len - 1 - i;
@@ -82,14 +86,25 @@ impl HindsightSampler {
                 if require_next && truncated(data, row) {
                     continue;
                 }
-                anchors.push((row, left.min(max)));
+                let mut offsets = 0u64;
+                for k in min..=left.min(max) {
+                    let d = data.relative(row, row + k).translation.vector.norm();
+                    if d >= min_distance {
+                        offsets |= 1 << k;
+                    }
+                }
+                if offsets == 0 {
+                    short_goals += 1;
+                } else {
+                    anchors.push((row, offsets));
+                }
             }
         }
         if anchors.is_empty() {
             return Err(PretrainError::NotEnoughData {
                 dir: data.dir().to_path_buf(),
                 reason: format!(
-                    "no trajectory has the {} rows a sample needs ({PAST_FRAMES} past frames, the current one, a goal {min} steps ahead); {} trajectories, the longest {} rows",
+                    "no trajectory has the {} rows a sample needs ({PAST_FRAMES} past frames, the current one, a goal {min} steps and {min_distance} m ahead; {short_goals} rows have no goal that far); {} trajectories, the longest {} rows",
                     PAST_FRAMES + 1 + min,
                     data.segments().len(),
                     data.segments()
@@ -115,11 +130,10 @@ impl HindsightSampler {
 
     /// Draws `batch` picks (with replacement) from `rng`.
     pub fn draw(&self, rng: &mut ChaCha8Rng, batch: usize) -> Vec<HindsightPick> {
-        let min = self.config.min_steps as usize;
         (0..batch)
             .map(|_| {
-                let (row, max_k) = self.anchors[rng.random_range(0..self.anchors.len())];
-                let k = rng.random_range(min..=max_k);
+                let (row, offsets) = self.anchors[rng.random_range(0..self.anchors.len())];
+                let k = nth_set_bit(offsets, rng.random_range(0..offsets.count_ones()));
                 HindsightPick {
                     row,
                     goal_row: row + k,
@@ -127,6 +141,14 @@ impl HindsightSampler {
             })
             .collect()
     }
+}
+
+/// The position of the `n`-th (0-based) set bit of `bits`.
+fn nth_set_bit(mut bits: u64, n: u32) -> usize {
+    for _ in 0..n {
+        bits &= bits - 1;
+    }
+    bits.trailing_zeros() as usize
 }
 
 /// Whether row `g` is truncated: the next row is not its successor state

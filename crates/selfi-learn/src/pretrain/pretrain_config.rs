@@ -79,7 +79,8 @@ impl FromStr for PretrainMethod {
 
 /// Hindsight goals: the goal of step `t` is the frame of step `t + k` of the
 /// same trajectory, `k` drawn uniformly from `min_steps..=max_steps`
-/// (truncated where the trajectory ends earlier, never below `min_steps`).
+/// (truncated where the trajectory ends earlier, never below `min_steps`)
+/// among the offsets whose goal lies at least `min_goal_distance` away.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct HindsightConfig {
@@ -87,6 +88,15 @@ pub struct HindsightConfig {
     pub min_steps: u32,
     /// Largest goal offset `k` (default: `24` steps = 8 s at 3 Hz).
     pub max_steps: u32,
+    /// Smallest distance between the anchor's and the goal's odometry
+    /// positions (default: `0.3` m; `0` keeps every offset).
+    ///
+    /// Deployed, the goal is the next node of the topological map, 0.4–1.2 m
+    /// ahead (nodes every 2 s of the 0.4 m/s mapping pass). In HuRoN-sim the
+    /// robot stands still in 39 % of the rows (teleoperator turns and waits,
+    /// stops); without this floor 29 % of the goals lie within 0.2 m, and the
+    /// policy learns that a robot at rest should stay at rest.
+    pub min_goal_distance: f32,
 }
 
 impl Default for HindsightConfig {
@@ -94,6 +104,7 @@ impl Default for HindsightConfig {
         Self {
             min_steps: 6,
             max_steps: 24,
+            min_goal_distance: 0.3,
         }
     }
 }
@@ -310,6 +321,16 @@ impl PretrainConfig {
             "hindsight.max_steps",
             self.hindsight.max_steps >= self.hindsight.min_steps,
             "must be at least hindsight.min_steps",
+        )?;
+        positive(
+            "hindsight.max_steps",
+            self.hindsight.max_steps <= 64,
+            "must be at most 64",
+        )?;
+        positive(
+            "hindsight.min_goal_distance",
+            self.hindsight.min_goal_distance.is_finite() && self.hindsight.min_goal_distance >= 0.0,
+            "must be a finite length >= 0 (m)",
         )?;
         let t = &self.td3bc;
         positive(
