@@ -19,7 +19,7 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// The main job on the embedded simulator: one lap of the sampling planner on env1.
+    /// The main job on env1: SACSoN (shipped or pre-trained here) evaluated, fine-tuned online with SELFI, evaluated again.
     Demo(DemoArgs),
     /// Evaluation laps of a controller in a scenario, with interventions and metrics.
     Eval(EvalArgs),
