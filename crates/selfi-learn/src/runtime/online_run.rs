@@ -87,10 +87,9 @@ use crate::runtime::training_figures::{
 
 /// File names inside a training run directory.
 pub mod files {
-    /// Resolved configuration.
-    pub const CONFIG: &str = "config.toml";
-    /// Ground-truth log of the training laps.
-    pub const TRAJECTORY: &str = "trajectory.jsonl";
+    /// The resolved configuration and the ground-truth log of the training
+    /// laps have the names (and formats) of an evaluation run's.
+    pub use selfi_eval::evaluation::files::{CONFIG, TRAJECTORY};
     /// One row per learner update.
     pub const UPDATES: &str = "updates.csv";
     /// Interventions per training lap.
