@@ -47,6 +47,29 @@ fn trained_policy(output: ActorOutput) -> (Policy, PolicyConfig) {
     (policy.valid(), config)
 }
 
+/// A trained sequence policy saved with a `sacson` header, for the tests
+/// that read or damage its checkpoint.
+struct SavedPolicy {
+    /// The test's fresh temporary directory.
+    dir: PathBuf,
+    /// The checkpoint file inside `dir`.
+    path: PathBuf,
+    /// The saved policy's architecture.
+    config: PolicyConfig,
+}
+
+/// Saves [`trained_policy`] (sequence actor) as `file` in a fresh
+/// [`temp_dir`] named `name`.
+fn saved_policy(name: &str, file: &str) -> SavedPolicy {
+    let dir = temp_dir(name);
+    let path = dir.join(file);
+    let (policy, config) = trained_policy(ActorOutput::Sequence);
+    policy
+        .save(&path, config.checkpoint_meta("sacson"))
+        .unwrap();
+    SavedPolicy { dir, path, config }
+}
+
 fn outputs(policy: &Policy, h: usize) -> Vec<u32> {
     let device = cpu_device();
     let (x, p, r) = inputs(5, h, 99, &device);
@@ -94,12 +117,7 @@ fn round_trip_is_bitwise_identical() {
 
 #[test]
 fn tensor_names_are_documented_paths() {
-    let dir = temp_dir("names");
-    let path = dir.join("p.safetensors");
-    let (policy, config) = trained_policy(ActorOutput::Sequence);
-    policy
-        .save(&path, config.checkpoint_meta("sacson"))
-        .unwrap();
+    let SavedPolicy { path, .. } = saved_policy("names", "p.safetensors");
     let ckpt = Checkpoint::read(&path).unwrap();
     let names = ckpt.tensor_names();
     for expected in [
@@ -130,12 +148,7 @@ fn tensor_names_are_documented_paths() {
 
 #[test]
 fn another_preset_is_refused_naming_both() {
-    let dir = temp_dir("mismatch");
-    let path = dir.join("tiny.safetensors");
-    let (policy, config) = trained_policy(ActorOutput::Sequence);
-    policy
-        .save(&path, config.checkpoint_meta("sacson"))
-        .unwrap();
+    let SavedPolicy { path, config, .. } = saved_policy("mismatch", "tiny.safetensors");
     let wanted = PolicyConfig::from_preset(NetworkPreset::Cpu, ActorOutput::Sequence);
     let err = Policy::load_expecting(&path, &wanted, &cpu_device()).unwrap_err();
     assert!(
@@ -162,12 +175,7 @@ fn another_preset_is_refused_naming_both() {
 
 #[test]
 fn loading_into_a_module_of_another_shape_names_the_tensor() {
-    let dir = temp_dir("shape");
-    let path = dir.join("tiny.safetensors");
-    let (policy, config) = trained_policy(ActorOutput::Sequence);
-    policy
-        .save(&path, config.checkpoint_meta("sacson"))
-        .unwrap();
+    let SavedPolicy { path, .. } = saved_policy("shape", "tiny.safetensors");
     let ckpt = Checkpoint::read(&path).unwrap();
     let other = NetworkPreset::Tiny
         .actor(ActorOutput::Single)
@@ -178,12 +186,7 @@ fn loading_into_a_module_of_another_shape_names_the_tensor() {
 
 #[test]
 fn corrupted_files_give_clear_errors() {
-    let dir = temp_dir("corrupt");
-    let path = dir.join("p.safetensors");
-    let (policy, config) = trained_policy(ActorOutput::Sequence);
-    policy
-        .save(&path, config.checkpoint_meta("sacson"))
-        .unwrap();
+    let SavedPolicy { dir, path, .. } = saved_policy("corrupt", "p.safetensors");
     let bytes = std::fs::read(&path).unwrap();
 
     let truncated = dir.join("truncated.safetensors");
@@ -228,12 +231,7 @@ fn python_reads_the_actor_weights() {
         eprintln!("SELFI_PYTHON is not set: skipping the Python round trip");
         return;
     };
-    let dir = temp_dir("python");
-    let path = dir.join("p.safetensors");
-    let (policy, config) = trained_policy(ActorOutput::Sequence);
-    policy
-        .save(&path, config.checkpoint_meta("sacson"))
-        .unwrap();
+    let SavedPolicy { path, .. } = saved_policy("python", "p.safetensors");
     let ckpt = Checkpoint::read(&path).unwrap();
     let w = &ckpt.tensor("actor.fc0.weight").unwrap().values;
     // The snippet of docs/formats/checkpoint.md.
