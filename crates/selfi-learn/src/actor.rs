@@ -2,12 +2,13 @@
 //! → FC → BN → ReLU → FC → BN → ReLU → FC → tanh`, scaled to the action bounds.
 
 use burn::module::Module;
-use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
+use burn::nn::{BatchNorm, Linear, LinearConfig};
 use burn::tensor::activation::{relu, tanh};
 use burn::tensor::{Device, Tensor, TensorData};
 use selfi_core::{ActionBounds, constants::HORIZON};
 use serde::{Deserialize, Serialize};
 
+use crate::batch_norm_settings::{batch_norm, batch_norm_setters, validate_batch_norm};
 use crate::learn_error::LearnError;
 
 /// Extra actor inputs next to the feature: previous action `(v, omega)` and
@@ -105,17 +106,7 @@ impl ActorConfig {
         self
     }
 
-    /// Sets the batch-norm momentum.
-    pub fn with_batch_norm_momentum(mut self, momentum: f64) -> Self {
-        self.batch_norm_momentum = momentum;
-        self
-    }
-
-    /// Sets the batch-norm epsilon.
-    pub fn with_batch_norm_epsilon(mut self, epsilon: f64) -> Self {
-        self.batch_norm_epsilon = epsilon;
-        self
-    }
+    batch_norm_setters!();
 
     /// Input width: `feature_dim + 3`.
     pub fn input_dim(&self) -> usize {
@@ -146,13 +137,7 @@ impl ActorConfig {
         if !(b.omega_max.is_finite() && b.omega_max > 0.0) {
             return bad("actor.bounds.omega_max must be finite and > 0");
         }
-        if !(0.0..=1.0).contains(&self.batch_norm_momentum) {
-            return bad("actor.batch_norm_momentum must be in [0, 1]");
-        }
-        if !(self.batch_norm_epsilon.is_finite() && self.batch_norm_epsilon > 0.0) {
-            return bad("actor.batch_norm_epsilon must be finite and > 0");
-        }
-        Ok(())
+        validate_batch_norm("actor", self.batch_norm_momentum, self.batch_norm_epsilon)
     }
 
     /// Builds the actor on `device` (panics on an invalid config; call
@@ -162,12 +147,7 @@ impl ActorConfig {
             panic!("{e}");
         }
         let [h0, h1] = self.hidden;
-        let bn = |n| {
-            BatchNormConfig::new(n)
-                .with_momentum(self.batch_norm_momentum)
-                .with_epsilon(self.batch_norm_epsilon)
-                .init(device)
-        };
+        let bn = |n| batch_norm(n, self.batch_norm_momentum, self.batch_norm_epsilon, device);
         let b = self.bounds;
         Actor {
             fc0: LinearConfig::new(self.input_dim(), h0).init(device),

@@ -2,12 +2,13 @@
 //! (five FC layers, the last linear), and the twin critics of TD3.
 
 use burn::module::Module;
-use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
+use burn::nn::{BatchNorm, Linear, LinearConfig};
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::actor::ActorOutput;
+use crate::batch_norm_settings::{batch_norm, batch_norm_setters, validate_batch_norm};
 use crate::learn_error::LearnError;
 
 /// Configuration of a [`Critic`] (and of each half of a [`TwinCritic`]).
@@ -58,17 +59,7 @@ impl CriticConfig {
         self
     }
 
-    /// Sets the batch-norm momentum.
-    pub fn with_batch_norm_momentum(mut self, momentum: f64) -> Self {
-        self.batch_norm_momentum = momentum;
-        self
-    }
-
-    /// Sets the batch-norm epsilon.
-    pub fn with_batch_norm_epsilon(mut self, epsilon: f64) -> Self {
-        self.batch_norm_epsilon = epsilon;
-        self
-    }
+    batch_norm_setters!();
 
     /// Input width: `feature_dim + 2 T`.
     pub fn input_dim(&self) -> usize {
@@ -96,13 +87,7 @@ impl CriticConfig {
         if self.feature_dim == 0 || self.hidden.contains(&0) {
             return bad("critic.feature_dim and critic.hidden must be positive");
         }
-        if !(0.0..=1.0).contains(&self.batch_norm_momentum) {
-            return bad("critic.batch_norm_momentum must be in [0, 1]");
-        }
-        if !(self.batch_norm_epsilon.is_finite() && self.batch_norm_epsilon > 0.0) {
-            return bad("critic.batch_norm_epsilon must be finite and > 0");
-        }
-        Ok(())
+        validate_batch_norm("critic", self.batch_norm_momentum, self.batch_norm_epsilon)
     }
 
     /// Builds one critic on `device` (panics on an invalid config; call
@@ -112,12 +97,7 @@ impl CriticConfig {
             panic!("{e}");
         }
         let [h0, h1, h2, h3] = self.hidden;
-        let bn = |n| {
-            BatchNormConfig::new(n)
-                .with_momentum(self.batch_norm_momentum)
-                .with_epsilon(self.batch_norm_epsilon)
-                .init(device)
-        };
+        let bn = |n| batch_norm(n, self.batch_norm_momentum, self.batch_norm_epsilon, device);
         Critic {
             fc0: LinearConfig::new(self.input_dim(), h0).init(device),
             bn0: bn(h0),

@@ -15,11 +15,12 @@
 
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
-use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
+use burn::nn::{BatchNorm, PaddingConfig2d};
 use burn::tensor::activation::leaky_relu;
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
+use crate::batch_norm_settings::{batch_norm, batch_norm_setters, validate_batch_norm};
 use crate::learn_error::LearnError;
 
 /// Number of conv layers of the encoder (fixed by the paper).
@@ -145,17 +146,7 @@ impl EncoderConfig {
         self
     }
 
-    /// Sets the batch-norm momentum.
-    pub fn with_batch_norm_momentum(mut self, momentum: f64) -> Self {
-        self.batch_norm_momentum = momentum;
-        self
-    }
-
-    /// Sets the batch-norm epsilon.
-    pub fn with_batch_norm_epsilon(mut self, epsilon: f64) -> Self {
-        self.batch_norm_epsilon = epsilon;
-        self
-    }
+    batch_norm_setters!();
 
     /// The feature dimension (output channels of the last layer; 0 if none).
     pub fn feature_dim(&self) -> usize {
@@ -220,13 +211,7 @@ impl EncoderConfig {
         if !(self.leaky_relu_slope.is_finite() && self.leaky_relu_slope >= 0.0) {
             return bad("encoder.leaky_relu_slope must be finite and >= 0".into());
         }
-        if !(0.0..=1.0).contains(&self.batch_norm_momentum) {
-            return bad("encoder.batch_norm_momentum must be in [0, 1]".into());
-        }
-        if !(self.batch_norm_epsilon.is_finite() && self.batch_norm_epsilon > 0.0) {
-            return bad("encoder.batch_norm_epsilon must be finite and > 0".into());
-        }
-        Ok(())
+        validate_batch_norm("encoder", self.batch_norm_momentum, self.batch_norm_epsilon)
     }
 
     /// Multiply-accumulate operations of one forward pass for one sample
@@ -277,10 +262,12 @@ impl EncoderConfig {
                     layer.padding,
                 ))
                 .init(device);
-            let bn = BatchNormConfig::new(layer.out_channels)
-                .with_momentum(self.batch_norm_momentum)
-                .with_epsilon(self.batch_norm_epsilon)
-                .init(device);
+            let bn = batch_norm(
+                layer.out_channels,
+                self.batch_norm_momentum,
+                self.batch_norm_epsilon,
+                device,
+            );
             blocks.push((conv, bn));
             c_in = layer.out_channels;
         }

@@ -26,6 +26,8 @@ pub mod probe;
 pub mod runtime;
 pub mod seeded_init;
 
+mod batch_norm_settings;
+
 pub use actor::{Actor, ActorConfig, ActorOutput};
 pub use backend::{Device, DeviceKind, Tensor, TensorData, cpu_device, cpu_training_device};
 pub use checkpoint::{Checkpoint, CheckpointMeta, CheckpointWriter, StorageDtype};
