@@ -15,19 +15,22 @@
 //! reach only the actor (and, discarded, the critic's parameters).
 //!
 //! [`online_actor`] checks and builds what both methods need for it alike:
-//! the sequence actor they start from, its Adam state, `J` and its PedNet.
+//! the sequence actor they start from, its Adam state, `J` and its PedNet;
+//! `policy_checkpoint_actor` reads that actor from a policy checkpoint, and
+//! `step_actor` is the Adam step both take on the loss.
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, ModuleOptimizer};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
 
 use crate::actor::{Actor, ActorOutput};
+use crate::checkpoint::Checkpoint;
 use crate::critic::Critic;
 use crate::learn_error::LearnError;
 use crate::objective::{SacsonObjective, SacsonObjectiveConfig, SacsonTerms};
 use crate::online::online_batch::OnlineBatch;
 use crate::pednet::PedNet;
-use crate::policy::PolicyConfig;
+use crate::policy::{Policy, PolicyConfig};
 use crate::pretrain::polyak::polyak_update;
 
 /// What [`online_actor`] built: the trained actor's starting point and
@@ -88,6 +91,35 @@ pub(crate) fn online_actor(
         pednet: pednet.map(|p| p.valid()),
         device,
     })
+}
+
+/// The architecture and the actor of a policy checkpoint (SACSoN's), loaded
+/// on the plain version of `device`: what both methods'
+/// `from_policy_checkpoint` start from (its encoder is the robot's frozen
+/// feature extractor, not needed here).
+///
+/// # Errors
+///
+/// As [`Policy::from_checkpoint`].
+pub(crate) fn policy_checkpoint_actor(
+    checkpoint: &Checkpoint,
+    device: &Device,
+) -> Result<(PolicyConfig, Actor), LearnError> {
+    let plain = device.clone().without_autodiff();
+    let (policy, policy_config) = Policy::from_checkpoint(checkpoint, &plain)?;
+    Ok((policy_config, policy.actor))
+}
+
+/// One Adam step of `actor` with `optimizer` at `learning_rate` on `loss`
+/// (an [`ActorObjective::loss`]): the actor step of both methods.
+pub(crate) fn step_actor(
+    actor: Actor,
+    optimizer: &mut ModuleOptimizer,
+    learning_rate: f64,
+    loss: Tensor<1>,
+) -> Actor {
+    let grads = GradientsParams::from_grads(loss.backward(), &actor);
+    optimizer.step(learning_rate, actor, grads)
 }
 
 /// The learned part of the hybrid objective: `w Qbar_1(s, tau)`.

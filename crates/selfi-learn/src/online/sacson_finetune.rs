@@ -12,7 +12,7 @@
 
 use std::fmt;
 
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
 use selfi_core::constants::FOOTPRINT_RADIUS;
 use serde::{Deserialize, Serialize};
@@ -21,7 +21,9 @@ use crate::actor::Actor;
 use crate::checkpoint::{Checkpoint, CheckpointWriter};
 use crate::learn_error::LearnError;
 use crate::objective::{SacsonObjective, SacsonObjectiveConfig};
-use crate::online::actor_objective::{OnlineActor, actor_objective, online_actor};
+use crate::online::actor_objective::{
+    OnlineActor, actor_objective, online_actor, policy_checkpoint_actor, step_actor,
+};
 use crate::online::method::{ActorWeights, Method, UpdateStats};
 use crate::online::method_checkpoint::{
     add_counter, add_optimizer_state, load_counter, load_optimizer_state,
@@ -29,7 +31,7 @@ use crate::online::method_checkpoint::{
 use crate::online::online_batch::OnlineBatch;
 use crate::online::transition::Transition;
 use crate::pednet::PedNet;
-use crate::policy::{Policy, PolicyConfig};
+use crate::policy::PolicyConfig;
 use crate::pretrain::sacson_trainer::SACSON_COLUMNS;
 
 /// Prefix of the method's tensors in a checkpoint.
@@ -156,16 +158,15 @@ impl SacsonFinetune {
     ///
     /// # Errors
     ///
-    /// As [`Policy::from_checkpoint`] and [`SacsonFinetune::new`].
+    /// As [`crate::policy::Policy::from_checkpoint`] and [`SacsonFinetune::new`].
     pub fn from_policy_checkpoint(
         config: SacsonFinetuneConfig,
         checkpoint: &Checkpoint,
         pednet: Option<PedNet>,
         device: &Device,
     ) -> Result<Self, LearnError> {
-        let plain = device.clone().without_autodiff();
-        let (policy, policy_config) = Policy::from_checkpoint(checkpoint, &plain)?;
-        Self::new(config, &policy_config, &policy.actor, pednet, device)
+        let (policy_config, actor) = policy_checkpoint_actor(checkpoint, device)?;
+        Self::new(config, &policy_config, &actor, pednet, device)
     }
 
     /// The configuration.
@@ -211,10 +212,12 @@ impl Method for SacsonFinetune {
             mean(j.pedestrian.clone()),
             mean(j.regularization.clone()),
         ];
-        let grads = GradientsParams::from_grads(objective.loss.backward(), &self.actor);
-        self.actor = self
-            .optimizer
-            .step(self.config.learning_rate, self.actor.clone(), grads);
+        self.actor = step_actor(
+            self.actor.clone(),
+            &mut self.optimizer,
+            self.config.learning_rate,
+            objective.loss,
+        );
         self.updates += 1;
         Ok(UpdateStats {
             values: SACSON_COLUMNS.into_iter().zip(values).collect(),

@@ -56,7 +56,9 @@ use crate::checkpoint::{Checkpoint, CheckpointWriter};
 use crate::critic::{Critic, CriticConfig, TwinCritic};
 use crate::learn_error::LearnError;
 use crate::objective::SacsonObjective;
-use crate::online::actor_objective::{CriticTerm, OnlineActor, actor_objective, online_actor};
+use crate::online::actor_objective::{
+    CriticTerm, OnlineActor, actor_objective, online_actor, policy_checkpoint_actor, step_actor,
+};
 use crate::online::method::{ActorWeights, Method, UpdateStats};
 use crate::online::method_checkpoint::{
     add_counter, add_optimizer_state, load_counter, load_optimizer_state,
@@ -66,7 +68,7 @@ use crate::online::selfi_config::SelfiConfig;
 use crate::online::target_smoothing::smoothed_target_actions;
 use crate::online::transition::Transition;
 use crate::pednet::PedNet;
-use crate::policy::{Policy, PolicyConfig};
+use crate::policy::PolicyConfig;
 use crate::pretrain::batch_sampler::step_rng;
 use crate::pretrain::polyak::polyak_update;
 use crate::seeded_init::reseed;
@@ -250,16 +252,15 @@ impl Selfi {
     ///
     /// # Errors
     ///
-    /// As [`Policy::from_checkpoint`] and [`Selfi::new`].
+    /// As [`crate::policy::Policy::from_checkpoint`] and [`Selfi::new`].
     pub fn from_policy_checkpoint(
         config: SelfiConfig,
         checkpoint: &Checkpoint,
         pednet: Option<PedNet>,
         device: &Device,
     ) -> Result<Self, LearnError> {
-        let plain = device.clone().without_autodiff();
-        let (policy, policy_config) = Policy::from_checkpoint(checkpoint, &plain)?;
-        Self::new(config, &policy_config, &policy.actor, pednet, device)
+        let (policy_config, actor) = policy_checkpoint_actor(checkpoint, device)?;
+        Self::new(config, &policy_config, &actor, pednet, device)
     }
 
     /// The configuration.
@@ -433,11 +434,11 @@ impl Method for Selfi {
             actor_j = mean(objective.j.total.clone());
             actor_q = objective.q.clone().map_or(f32::NAN, mean);
             actor_loss = objective.loss.clone().into_scalar::<f32>();
-            let grads = GradientsParams::from_grads(objective.loss.backward(), &self.actor);
-            self.actor = self.actor_optimizer.step(
-                self.config.actor_learning_rate,
+            self.actor = step_actor(
                 self.actor.clone(),
-                grads,
+                &mut self.actor_optimizer,
+                self.config.actor_learning_rate,
+                objective.loss,
             );
             // Soft target updates: target <- (1 - rho) target + rho online.
             let rho = self.config.target_update_rate;
