@@ -8,20 +8,29 @@
 //! logged. The last autonomous step before an intervention is *truncated*
 //! (no bootstrap across the teleoperation gap), never terminated; the task is
 //! continuing, so no step is ever terminated here.
+//!
+//! [`start_episode`] sets up what the loop runs in, the same for an
+//! evaluation and for online training: the map-recording pass, the reset
+//! simulator and navigation stack, and the header of the robot's log.
 
 use nalgebra::Point2;
 use selfi_core::{Action, DepthScan, GroundTruth, Observation, Robot, pose_theta};
-use selfi_nav::{ControlInput, Controller, NavigationStack};
+use selfi_nav::{
+    ControlInput, Controller, MapRecorderConfig, NavigationStack, NavigationStackConfig,
+};
+use selfi_sim::scenario::Scenario;
+use selfi_sim::sim_config::SimConfig;
 use selfi_sim::simulator::Simulator;
 use serde::{Deserialize, Serialize};
 
 use crate::harness_error::HarnessError;
 use crate::intervention::{InterventionConfig, InterventionMonitor, InterventionTrigger};
+use crate::map_recording::record_map;
 use crate::occupancy_grid::OccupancyGrid;
 use crate::route_progress::{ProgressTracker, RoutePolyline};
 use crate::teleoperator::{ScriptedTeleoperator, TeleopConfig};
-use crate::trajectory_log::StepFlags;
-use crate::{StepRecord, TrajectoryWriter};
+use crate::trajectory_log::{LogKind, PoseRecord, StepFlags};
+use crate::{StepRecord, TrajectoryHeader, TrajectoryWriter};
 
 /// How an episode runs.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -159,6 +168,67 @@ pub struct EpisodeOutcome {
     pub carried: usize,
     /// Whether the episode stopped at `max_time` before its laps were done.
     pub timed_out: bool,
+}
+
+/// What [`start_episode`] set up: everything [`run_episode`] needs besides
+/// the controller, the episode config and the log writer.
+#[derive(Debug)]
+pub struct EpisodeStart {
+    /// The simulator, reset with the episode seed.
+    pub sim: Simulator,
+    /// Its first observation.
+    pub first_observation: Observation,
+    /// The navigation stack on the recorded topological map, reset.
+    pub nav: NavigationStack,
+    /// The header of the robot's trajectory log: the scenario (name and
+    /// TOML source), obstacle set, seed and controller name, with the start
+    /// pose and the route of the reset world.
+    pub header: TrajectoryHeader,
+}
+
+/// Sets up one episode of `scenario` under `sim_config` from `seed`: records
+/// the topological map ([`record_map`], with the teleoperator `teleop` and
+/// `map_recorder`), builds and resets the simulator, builds the navigation
+/// stack on the map with `navigation` and resets it, and writes the header
+/// of the robot's log for `controller` (the name logged).
+///
+/// The steps run in this order and draw only from `seed`, so the same
+/// arguments give the same episode.
+///
+/// # Errors
+///
+/// A [`HarnessError`] from the map recording, the simulator or the
+/// navigation stack.
+pub fn start_episode(
+    scenario: &Scenario,
+    sim_config: &SimConfig,
+    seed: u64,
+    teleop: &TeleopConfig,
+    map_recorder: MapRecorderConfig,
+    navigation: NavigationStackConfig,
+    controller: String,
+) -> Result<EpisodeStart, HarnessError> {
+    let map = record_map(scenario, sim_config, seed, teleop, map_recorder)?;
+    let mut sim = Simulator::new(scenario.clone(), sim_config.clone())?;
+    let first_observation = sim.reset(seed)?;
+    let mut nav = NavigationStack::new(map, navigation)?;
+    nav.reset();
+    let header = TrajectoryHeader::new(
+        LogKind::Robot,
+        scenario.name.clone(),
+        scenario.to_toml_string(),
+        sim_config.obstacle_set,
+        seed,
+        controller,
+    )
+    .with_start_pose(PoseRecord::from(&sim.truth().robot_pose))
+    .with_route(sim.world().route.clone());
+    Ok(EpisodeStart {
+        sim,
+        first_observation,
+        nav,
+        header,
+    })
 }
 
 /// Run one episode: the robot must have been reset already (`obs` is its

@@ -12,20 +12,20 @@
 use std::path::{Path, PathBuf};
 
 use selfi_core::{Action, Robot};
-use selfi_nav::{
-    Controller, MapRecorderConfig, NavigationStack, NavigationStackConfig, SamplingPlannerConfig,
-};
+use selfi_nav::{Controller, MapRecorderConfig, NavigationStackConfig, SamplingPlannerConfig};
 use selfi_sim::scenario::{ObstacleSet, Scenario};
 use selfi_sim::sim_config::SimConfig;
 use selfi_sim::simulator::Simulator;
 use selfi_sim::world::StaticWorld;
 use serde::{Deserialize, Serialize};
 
-use crate::episode::{EpisodeConfig, EpisodeOutcome, EpisodeProgress, NoObserver, run_episode};
+use crate::episode::{
+    EpisodeConfig, EpisodeOutcome, EpisodeProgress, EpisodeStart, NoObserver, run_episode,
+    start_episode,
+};
 use crate::figures::{TrajectoryFigureConfig, render_trajectory_svg};
 use crate::harness_error::HarnessError;
-use crate::map_recording::record_map;
-use crate::trajectory_log::{LogKind, PedestrianRecord, PoseRecord};
+use crate::trajectory_log::PedestrianRecord;
 use crate::world_map::map_drawing;
 use crate::{
     CounterfactualLog, LapMetrics, MetricsConfig, PedestrianFrame, RobotLog, RunSummary,
@@ -178,33 +178,25 @@ pub fn run_evaluation(
     atomic_write(out_dir.join(files::CONFIG), config.to_toml().as_bytes())?;
 
     progress(EvalProgress::Mapping);
-    let map = record_map(
+    let EpisodeStart {
+        mut sim,
+        first_observation,
+        mut nav,
+        header,
+    } = start_episode(
         scenario,
         &config.sim,
         config.seed,
         &config.episode.teleop,
         config.map_recorder,
-    )?;
-
-    let mut sim = Simulator::new(scenario.clone(), config.sim.clone())?;
-    let first = sim.reset(config.seed)?;
-    let mut nav = NavigationStack::new(map, config.navigation)?;
-    nav.reset();
-    let header = TrajectoryHeader::new(
-        LogKind::Robot,
-        scenario.name.clone(),
-        scenario.to_toml_string(),
-        config.sim.obstacle_set,
-        config.seed,
+        config.navigation,
         controller.name().to_string(),
-    )
-    .with_start_pose(PoseRecord::from(&sim.truth().robot_pose))
-    .with_route(sim.world().route.clone());
+    )?;
     let mut writer =
         TrajectoryWriter::<StepRecord>::create(out_dir.join(files::TRAJECTORY), &header)?;
     let outcome = run_episode(
         &mut sim,
-        first,
+        first_observation,
         &mut nav,
         controller,
         &config.episode,

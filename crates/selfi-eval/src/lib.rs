@@ -33,7 +33,8 @@ pub mod world_map;
 
 pub use atomic::{AtomicFile, AtomicWriteError, atomic_write};
 pub use episode::{
-    EpisodeConfig, EpisodeObserver, EpisodeOutcome, StepContext, run_episode, run_episode_with_log,
+    EpisodeConfig, EpisodeObserver, EpisodeOutcome, EpisodeStart, StepContext, run_episode,
+    run_episode_with_log, start_episode,
 };
 pub use evaluation::{EvalConfig, EvalProgress, EvalReport, ScoredRun, run_evaluation, score_run};
 pub use harness_error::HarnessError;

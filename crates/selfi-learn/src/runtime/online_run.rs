@@ -7,7 +7,8 @@
 //!    usable.
 //! 2. Record the topological map (the harness's map pass) and build the
 //!    training simulator: the scenario with its *train* small-obstacle set,
-//!    reset with the run seed.
+//!    reset with the run seed (the evaluation's episode setup,
+//!    [`selfi_eval::start_episode`]).
 //! 3. Run the learner ([`LearnerRole`]) on a thread and the robot
 //!    ([`RobotRole`]) on this one, inside the harness's episode loop
 //!    ([`selfi_eval::run_episode`]: laps, interventions, scripted
@@ -45,18 +46,14 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::Duration;
 
-use selfi_core::Robot;
 use selfi_eval::evaluation::write_run_reports;
-use selfi_eval::map_recording::record_map;
-use selfi_eval::trajectory_log::{LogKind, PoseRecord};
 use selfi_eval::{
-    EpisodeConfig, EpisodeOutcome, EvalConfig, EvalProgress, EvalReport, HarnessError, ScoredRun,
-    StepRecord, TrajectoryHeader, TrajectoryWriter, atomic_write, run_episode, run_evaluation,
-    score_run,
+    EpisodeConfig, EpisodeOutcome, EpisodeStart, EvalConfig, EvalProgress, EvalReport,
+    HarnessError, ScoredRun, StepRecord, TrajectoryWriter, atomic_write, run_episode,
+    run_evaluation, score_run, start_episode,
 };
-use selfi_nav::{NavigationStack, SamplingPlannerConfig};
+use selfi_nav::SamplingPlannerConfig;
 use selfi_sim::scenario::Scenario;
-use selfi_sim::simulator::Simulator;
 use serde::Serialize;
 
 use crate::backend::cpu_device;
@@ -688,29 +685,21 @@ fn train(
     progress: &mut dyn FnMut(OnlineProgress),
 ) -> Result<Trained, RuntimeError> {
     progress(OnlineProgress::Mapping);
-    let map = record_map(
+    let EpisodeStart {
+        mut sim,
+        first_observation,
+        mut nav,
+        header,
+    } = start_episode(
         scenario,
         &config.sim,
         config.seed,
         &config.episode.teleop,
         config.map_recorder,
-    )?;
-    let mut sim =
-        Simulator::new(scenario.clone(), config.sim.clone()).map_err(HarnessError::from)?;
-    let first = sim.reset(config.seed).map_err(HarnessError::from)?;
-    let mut nav = NavigationStack::new(map, config.navigation).map_err(HarnessError::from)?;
-    nav.reset();
-    let header = TrajectoryHeader::new(
-        LogKind::Robot,
-        scenario.name.clone(),
-        scenario.to_toml_string(),
-        config.sim.obstacle_set,
-        config.seed,
+        config.navigation,
         format!("{} (training)", config.method.name()),
-    )
-    .with_start_pose(PoseRecord::from(&sim.truth().robot_pose))
-    .with_route(sim.world().route.clone())
-    .with_label("phase", "training");
+    )?;
+    let header = header.with_label("phase", "training");
     let mut writer = TrajectoryWriter::<StepRecord>::create(out.join(files::TRAJECTORY), &header)
         .map_err(HarnessError::from)?;
 
@@ -768,7 +757,7 @@ fn train(
             let mut observer = RobotObserver::new(&role);
             run_episode(
                 &mut sim,
-                first,
+                first_observation,
                 &mut nav,
                 &mut controller,
                 &config.episode,
