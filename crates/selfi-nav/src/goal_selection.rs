@@ -4,7 +4,8 @@
 //! system"), but searched only in a window around the previous current node
 //! so that the estimate cannot jump to a distant part of the loop that
 //! happens to pass close by. The goal is node `i_c + 1`, wrapping: at the last
-//! node the goal is node 0 again.
+//! node the goal is node 0 again. (`goal_offset` moves the goal further
+//! ahead, `i_c + k`, for experiments; the default `1` is the paper's.)
 //!
 //! **Laps.** The tracker keeps an *unwrapped* node index `u` (the current
 //! index plus `L` per forward wrap, minus `L` per backward wrap). A lap is
@@ -33,6 +34,11 @@ pub struct GoalTrackerConfig {
     /// Net progress, as a fraction of the route's nodes, needed before a wrap
     /// to node 0 counts as a lap (default: `0.75`).
     pub min_lap_fraction: f32,
+    /// The goal is node `i_c + goal_offset` (default: `1`, SPEC S2.5 and the
+    /// paper; `1..=8`, clipped to the route's length minus one). A larger
+    /// offset puts the goal further ahead, e.g. to match a policy's training
+    /// goals (hindsight goals lie 6–24 steps, 0.6–2.4 m, ahead).
+    pub goal_offset: usize,
 }
 
 impl Default for GoalTrackerConfig {
@@ -41,6 +47,7 @@ impl Default for GoalTrackerConfig {
             window_back: 2,
             window_ahead: 6,
             min_lap_fraction: 0.75,
+            goal_offset: 1,
         }
     }
 }
@@ -59,6 +66,12 @@ impl GoalTrackerConfig {
             "GoalTrackerConfig.min_lap_fraction",
             self.min_lap_fraction,
             "must be in (0, 1]",
+        )?;
+        check(
+            (1..=8).contains(&self.goal_offset),
+            "GoalTrackerConfig.goal_offset",
+            self.goal_offset,
+            "must be in 1..=8 (the goal is node i_c + goal_offset)",
         )
     }
 }
@@ -212,9 +225,10 @@ impl GoalTracker {
         self.unwrapped.rem_euclid(self.len() as i64) as usize
     }
 
-    /// Goal node `i_c + 1 (mod L)`.
+    /// Goal node `i_c + goal_offset (mod L)`; `i_c + 1` by default.
     pub fn goal_index(&self) -> usize {
-        (self.current() + 1) % self.len()
+        let offset = self.config.goal_offset.min(self.len() - 1);
+        (self.current() + offset) % self.len()
     }
 
     /// Laps completed since the last reset.
@@ -387,6 +401,38 @@ mod tests {
         assert_eq!(t.laps_completed(), 0);
         assert_relative_eq!(t.total_progress(), -40.0, epsilon = 1e-3);
         assert_relative_eq!(t.total_distance(), -2.0 * t.lap_length(), epsilon = 1e-2);
+    }
+
+    #[test]
+    fn goal_offset_moves_the_goal_ahead_and_wraps() {
+        let config = GoalTrackerConfig {
+            goal_offset: 3,
+            ..GoalTrackerConfig::default()
+        };
+        let mut t = GoalTracker::new(circle(20), config).unwrap();
+        t.reset(&at_angle(0.0, 5.0));
+        assert_eq!((t.current(), t.goal_index()), (0, 3));
+        // Node 18 of 20: the goal wraps to node 1.
+        t.reset(&at_angle(std::f32::consts::TAU * 18.0 / 20.0, 5.0));
+        assert_eq!((t.current(), t.goal_index()), (18, 1));
+        // The default is the paper's i_c + 1.
+        let mut d = GoalTracker::new(circle(20), GoalTrackerConfig::default()).unwrap();
+        d.reset(&at_angle(std::f32::consts::TAU * 18.0 / 20.0, 5.0));
+        assert_eq!(d.goal_index(), 19);
+    }
+
+    #[test]
+    fn goal_offset_out_of_range_is_refused_by_name() {
+        for bad in [0, 9] {
+            let config = GoalTrackerConfig {
+                goal_offset: bad,
+                ..GoalTrackerConfig::default()
+            };
+            let err = GoalTracker::new(circle(20), config)
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("goal_offset"), "{err}");
+        }
     }
 
     #[test]
