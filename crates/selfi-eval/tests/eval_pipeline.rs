@@ -2,8 +2,10 @@
 //! the run directory, the interventions, score-from-logs, determinism.
 
 use std::path::Path;
+use std::process::Command;
 
 use selfi_eval::evaluation::files;
+use selfi_eval::intervention::InterventionTrigger;
 use selfi_eval::{
     EvalConfig, MetricsConfig, RobotLog, ShortestPathConfig, read_trajectory, run_evaluation,
     score_run,
@@ -105,6 +107,73 @@ fn interventions_truncate_and_hand_over_to_the_teleoperator() {
     assert!(recs.last().unwrap().truncated);
     // The planner misses small objects and glass in env1: it needs help.
     assert!(saw > 0, "expected at least one intervention in env1");
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// `scripts/autonomy.py` reads a run directory: its intervention counts by
+/// cause are the logged triggers, and one lap is about one route length of
+/// net progress. Skipped (with the reason) without Python >= 3.11.
+#[test]
+fn autonomy_script_reads_the_run() {
+    let python = std::env::var("SELFI_PYTHON").unwrap_or_else(|_| "python3".into());
+    match Command::new(&python)
+        .args(["-c", "import tomllib"])
+        .output()
+    {
+        Ok(o) if o.status.success() => {}
+        Ok(_) => return eprintln!("skipping: `{python}` has no tomllib (needs Python >= 3.11)"),
+        Err(e) => return eprintln!("skipping: cannot run `{python}`: {e}"),
+    }
+    let tmp = tempdir("eval_pipeline_autonomy");
+    let report = run(&tmp, 3);
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/autonomy.py");
+    let out = Command::new(&python)
+        .arg(&script)
+        .arg("--json")
+        .arg(&tmp)
+        .output()
+        .expect("run the autonomy script");
+    assert!(
+        out.status.success(),
+        "autonomy.py failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let parsed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let run = &parsed[0];
+    let by_cause = run["interventions"].as_object().unwrap();
+    for trigger in [
+        InterventionTrigger::Collision,
+        InterventionTrigger::Stuck,
+        InterventionTrigger::OffRoute,
+    ] {
+        let logged = report
+            .outcome
+            .interventions
+            .iter()
+            .filter(|(_, t)| *t == trigger)
+            .count() as u64;
+        let counted = by_cause
+            .get(trigger.as_str())
+            .map_or(0, |v| v.as_u64().unwrap());
+        assert_eq!(counted, logged, "{}", trigger.as_str());
+    }
+    assert!(
+        !report.outcome.interventions.is_empty(),
+        "seed 3 needs help"
+    );
+    let lap = &report.scored.laps[0];
+    let progress = run["route_progress_m"].as_f64().unwrap() as f32;
+    assert!(
+        progress > 0.8 * lap.shortest_length && progress < 1.2 * lap.path_length,
+        "net route progress {progress} m for a lap of {} m (driven {} m)",
+        lap.shortest_length,
+        lap.path_length
+    );
+    let share = run["driven_progress_share"].as_f64().unwrap();
+    assert!(
+        share > 0.0 && share < 1.0,
+        "driven share {share} with interventions"
+    );
     let _ = std::fs::remove_dir_all(&tmp);
 }
 
