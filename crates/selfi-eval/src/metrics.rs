@@ -17,6 +17,7 @@
 //! | min_ped_dist | m | minimum `d_h` over the lap; empty when no pedestrian was present |
 //! | jerk_linear, jerk_angular | m/s^3, rad/s^3 | RMS jerk of the measured velocity, see [`crate::jerk`] |
 //! | ped_extra_path, ped_extra_time | m, s | pedestrian disturbance vs the counterfactual run, summed over pedestrians, see [`crate::pedestrian_disturbance`]; empty without a counterfactual log |
+//! | driven_share | – | share of the lap's net progress along the route made by the controller: each record's signed progress (its pose projected on the header's route, searched within `progress_window` of the previous projection, the first from the route start) goes to the controller unless the record is teleoperated or triggers an intervention; empty when the lap's net progress is not positive or the header has no route |
 //!
 //! The driven path of the first lap starts at the header's `start_pose`.
 //! With `include_teleoperated = false`, teleoperated records are left out of
@@ -28,8 +29,9 @@ use crate::StaticMap;
 use crate::jerk::{jerk_series, rms};
 use crate::laps::{LapSplitError, split_laps};
 use crate::pedestrian_disturbance::{DisturbanceConfig, DisturbanceError, DisturbanceSeries};
+use crate::route_progress::{ProgressTracker, RoutePolyline};
 use crate::summary::MetricRow;
-use crate::trajectory_log::{CounterfactualLog, RobotLog, TrajectoryHeader};
+use crate::trajectory_log::{CounterfactualLog, RobotLog, StepRecord, TrajectoryHeader};
 
 /// Configuration of the metrics; thresholds are margins on the logged robot radii.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -46,6 +48,9 @@ pub struct MetricsConfig {
     pub include_teleoperated: bool,
     /// Pedestrian-disturbance settings.
     pub disturbance: DisturbanceConfig,
+    /// How far (m) `driven_share`'s projection on the route may move per
+    /// record (default: `3.0`, the episode's `progress_window`).
+    pub progress_window: f32,
 }
 
 impl Default for MetricsConfig {
@@ -56,6 +61,7 @@ impl Default for MetricsConfig {
             reference_speed: selfi_core::constants::REFERENCE_SPEED,
             include_teleoperated: false,
             disturbance: DisturbanceConfig::default(),
+            progress_window: 3.0,
         }
     }
 }
@@ -85,6 +91,12 @@ impl MetricsConfig {
             return bad(
                 "reference_speed",
                 format!("must be finite and > 0 m/s, found {}", self.reference_speed),
+            );
+        }
+        if !(self.progress_window.is_finite() && self.progress_window > 0.0) {
+            return bad(
+                "progress_window",
+                format!("must be finite and > 0 m, found {}", self.progress_window),
             );
         }
         self.disturbance.validate()?;
@@ -165,11 +177,14 @@ pub struct LapMetrics {
     pub shortest_length: f32,
     /// Whether the lap was completed (`S = 1`).
     pub completed: bool,
+    /// Share of the lap's net route progress made by the controller (not
+    /// teleoperated); `None` without positive net progress or without a route.
+    pub driven_share: Option<f32>,
 }
 
 impl LapMetrics {
     /// Column names in paper order, then the extras (the `lap` column excluded).
-    pub const COLUMNS: [&'static str; 17] = [
+    pub const COLUMNS: [&'static str; 18] = [
         "IDV",
         "NCO",
         "UFS",
@@ -187,10 +202,11 @@ impl LapMetrics {
         "path_length",
         "shortest_length",
         "completed",
+        "driven_share",
     ];
 
     /// Values in the order of [`LapMetrics::COLUMNS`]; `completed` is 0 or 1.
-    pub fn values(&self) -> [Option<f64>; 17] {
+    pub fn values(&self) -> [Option<f64>; 18] {
         let f = |x: f32| Some(f64::from(x));
         let o = |x: Option<f32>| x.map(f64::from);
         [
@@ -211,6 +227,7 @@ impl LapMetrics {
             f(self.path_length),
             f(self.shortest_length),
             Some(if self.completed { 1.0 } else { 0.0 }),
+            o(self.driven_share),
         ]
     }
 }
@@ -261,6 +278,7 @@ pub fn lap_metrics(
     let intimate = config.intimate_margin + h.footprint_radius;
     let near = config.near_collision_margin + h.body_radius;
     let t_star = shortest_length / config.reference_speed;
+    let progress = progress_deltas(h, records, config.progress_window);
 
     let mut out = Vec::with_capacity(laps.len());
     for span in laps {
@@ -283,7 +301,9 @@ pub fn lap_metrics(
             path_length: 0.0,
             shortest_length,
             completed: span.completed,
+            driven_share: None,
         };
+        let (mut net, mut driven) = (0.0f32, 0.0f32);
         let (mut n_idv, mut n_nco, mut n_ufs) = (0u32, 0u32, 0u32);
         for k in span.records.clone() {
             let r = &records[k];
@@ -291,6 +311,12 @@ pub fn lap_metrics(
             let prev_pos = prev.map_or(h.start_pose.position(), |p| p.position());
             m.path_length += (r.position() - prev_pos).norm();
             m.int += u32::from(r.intervention.is_some());
+            if let Some(p) = &progress {
+                net += p[k];
+                if !(r.teleoperated || r.intervention.is_some()) {
+                    driven += p[k];
+                }
+            }
             let d_h = r.nearest_pedestrian_distance();
             if let Some(d) = d_h {
                 m.min_ped_dist = Some(m.min_ped_dist.map_or(d, |x| x.min(d)));
@@ -306,6 +332,9 @@ pub fn lap_metrics(
             });
             m.cp += u32::from(r.contacts.pedestrian && !prev_ped);
             m.co += u32::from(r.contacts.static_obstacle && !prev_static);
+        }
+        if progress.is_some() && net > 0.0 {
+            m.driven_share = Some(driven / net);
         }
         let n = span.records.len() as f32;
         m.idv = n_idv as f32 * h.dt;
@@ -330,6 +359,34 @@ pub fn lap_metrics(
         out.push(m);
     }
     Ok(out)
+}
+
+/// Signed route progress (m) of each record: the change of the windowed
+/// projection on the header's route since the previous record (the first
+/// record's from the route start). `None` when the header has no route.
+fn progress_deltas(h: &TrajectoryHeader, records: &[StepRecord], window: f32) -> Option<Vec<f32>> {
+    let mut route = h.route.clone();
+    if route.len() < 2 {
+        return None;
+    }
+    if route.first() != route.last() {
+        route.push(route[0]);
+    }
+    let polyline = RoutePolyline::new(route);
+    let length = polyline.length();
+    if !length.is_finite() || length <= 0.0 {
+        return None;
+    }
+    let mut tracker = ProgressTracker::new(polyline, window);
+    Some(
+        records
+            .iter()
+            .map(|r| {
+                let before = tracker.cumulative();
+                tracker.update(r.position()).0 - before
+            })
+            .collect(),
+    )
 }
 
 fn check_counterfactual(
@@ -430,6 +487,51 @@ mod tests {
             header: header(dt),
             records,
         }
+    }
+
+    #[test]
+    fn driven_share_gives_each_record_its_progress_along_the_route() {
+        // Route along y = 0 from 0 to 10 m and back (a 20 m loop). The hand
+        // log advances 0.5 m per record; record 2 is teleoperated and record
+        // 5 triggers an intervention, so lap 0 (records 0..4, 2 m) was
+        // driven 1.5 m of 2 and lap 1 (records 4..8, 2 m) 1.5 m of 2.
+        let mut log = hand_log(1.0);
+        log.header = log.header.with_route(vec![
+            Point2::new(0.0, 0.0),
+            Point2::new(10.0, 0.0),
+            Point2::new(10.0, 0.5),
+            Point2::new(0.0, 0.5),
+        ]);
+        log.records[2].teleoperated = true;
+        let laps = lap_metrics(&log, &map(), 1.5, None, &MetricsConfig::default()).unwrap();
+        assert_relative_eq!(laps[0].driven_share.unwrap(), 0.75, epsilon = 1e-6);
+        assert_relative_eq!(laps[1].driven_share.unwrap(), 0.75, epsilon = 1e-6);
+        // Driving backwards is negative progress for whoever drove it.
+        for (k, x) in [(4, 2.5), (5, 3.0), (6, 0.5), (7, 2.5)] {
+            log.records[k].pose = PoseRecord::new(x, 0.0, 0.0);
+        }
+        // Lap 1 now: +0.5 (driven), +0.5 (the intervention), -2.5 (driven),
+        // +2.0 (driven): net 0.5 m, of which the controller made 0.
+        let laps = lap_metrics(&log, &map(), 1.5, None, &MetricsConfig::default()).unwrap();
+        assert_relative_eq!(laps[1].driven_share.unwrap(), 0.0, epsilon = 1e-5);
+        // A lap that makes no net progress has no share.
+        log.records[7].pose = PoseRecord::new(1.0, 0.0, 0.0);
+        let laps = lap_metrics(&log, &map(), 1.5, None, &MetricsConfig::default()).unwrap();
+        assert_eq!(laps[1].driven_share, None);
+        // Without a route (the hand log's header) there is no share.
+        let plain =
+            lap_metrics(&hand_log(1.0), &map(), 1.5, None, &MetricsConfig::default()).unwrap();
+        assert!(plain.iter().all(|m| m.driven_share.is_none()));
+        let bad = MetricsConfig {
+            progress_window: 0.0,
+            ..MetricsConfig::default()
+        };
+        assert!(
+            lap_metrics(&log, &map(), 1.5, None, &bad)
+                .unwrap_err()
+                .to_string()
+                .contains("progress_window")
+        );
     }
 
     #[test]

@@ -61,13 +61,15 @@ pub const TABLE_II: [TableColumn; 5] = [
     col("STL", "STL", Better::Higher),
 ];
 
-/// The pedestrian-centred extras of S10.2.
-pub const EXTRAS: [TableColumn; 5] = [
+/// The extras: the pedestrian-centred metrics of S10.2, and the share of the
+/// route progress that the controller drove itself.
+pub const EXTRAS: [TableColumn; 6] = [
     col("min_ped_dist", "min d_h [m]", Better::Higher),
     col("jerk_linear", "jerk v [m/s³]", Better::Lower),
     col("jerk_angular", "jerk ω [rad/s³]", Better::Lower),
     col("ped_extra_path", "ped. extra path [m]", Better::Lower),
     col("ped_extra_time", "ped. extra time [s]", Better::Lower),
+    col("driven_share", "driven share", Better::Higher),
 ];
 
 /// One row: a method in an environment, with its aggregated metrics.

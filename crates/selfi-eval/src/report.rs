@@ -5,7 +5,8 @@
 //! `laps.csv`: comma-separated, header line, `\n` line ends. Columns: `lap`
 //! then [`LapMetrics::COLUMNS`] in order: `IDV,NCO,UFS,CP,CO,Int,SPL,STL`
 //! (paper order), `min_ped_dist,jerk_linear,jerk_angular,ped_extra_path,
-//! ped_extra_time` (S10.2), `lap_time,path_length,shortest_length,completed`.
+//! ped_extra_time` (S10.2), `lap_time,path_length,shortest_length,completed`,
+//! `driven_share`.
 //! Units as in [`crate::metrics`]. Numbers are printed in the shortest form
 //! that reads back to the same `f32`; a missing value is an empty field;
 //! `completed` is `true` or `false`.
@@ -106,6 +107,7 @@ pub fn laps_csv(laps: &[LapMetrics]) -> String {
             f(lap.path_length),
             f(lap.shortest_length),
             lap.completed.to_string(),
+            o(lap.driven_share),
         ];
         debug_assert_eq!(cells.len(), LapMetrics::COLUMNS.len());
         for c in cells {
@@ -166,6 +168,7 @@ pub(crate) mod tests {
             path_length: 60.5,
             shortest_length: 55.0,
             completed,
+            driven_share: Some(0.5),
         }
     }
 
@@ -176,14 +179,14 @@ pub(crate) mod tests {
         assert_eq!(
             lines[0],
             "lap,IDV,NCO,UFS,CP,CO,Int,SPL,STL,min_ped_dist,jerk_linear,jerk_angular,ped_extra_path,\
-             ped_extra_time,lap_time,path_length,shortest_length,completed"
+             ped_extra_time,lap_time,path_length,shortest_length,completed,driven_share"
         );
         assert_eq!(
             lines[1],
-            "0,7.25,1.5,0,1,0,2,0.75,0.5,0.8,0.25,,,,120,60.5,55,true"
+            "0,7.25,1.5,0,1,0,2,0.75,0.5,0.8,0.25,,,,120,60.5,55,true,0.5"
         );
-        assert_eq!(lines[2].split(',').count(), 18);
-        assert!(lines[2].ends_with(",false"));
+        assert_eq!(lines[2].split(',').count(), 19);
+        assert!(lines[2].ends_with(",false,0.5"));
     }
 
     #[test]

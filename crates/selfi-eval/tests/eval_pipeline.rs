@@ -174,6 +174,15 @@ fn autonomy_script_reads_the_run() {
         share > 0.0 && share < 1.0,
         "driven share {share} with interventions"
     );
+    // The harness's own per-lap `driven_share` agrees with the script's
+    // (which projects on a 5 cm resampling of the route, the harness on its
+    // segments); the run is one lap.
+    assert_eq!(report.scored.laps.len(), 1);
+    let harness = f64::from(lap.driven_share.expect("a lap with progress has a share"));
+    assert!(
+        (harness - share).abs() < 0.03,
+        "harness driven_share {harness} vs autonomy.py {share}"
+    );
     let _ = std::fs::remove_dir_all(&tmp);
 }
 

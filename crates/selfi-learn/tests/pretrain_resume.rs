@@ -4,7 +4,8 @@ mod pretrain_support;
 
 use selfi_learn::checkpoint::Checkpoint;
 use selfi_learn::pretrain::{
-    PretrainConfig, PretrainError, PretrainMethod, latest_checkpoint, run_pretrain,
+    LearningRateDecay, PretrainConfig, PretrainError, PretrainMethod, latest_checkpoint,
+    run_pretrain,
 };
 use selfi_learn::{LearnError, NetworkPreset, PolicyController, cpu_device};
 
@@ -82,6 +83,66 @@ fn n_steps_straight_equal_half_plus_resume_plus_half_bitwise() {
     let err = run_pretrain(&other, &data, &split, true, &mut |_| {}).unwrap_err();
     assert!(err.to_string().contains("learning_rate"), "{err}");
     for d in [data, straight, split] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn a_finished_run_annealed_by_resume_equals_the_decayed_run_bitwise() {
+    let data = pretrain_support::scratch("decay-data");
+    pretrain_support::write_dataset(&data, 2, 40);
+    let constant = |steps| {
+        let mut c = config(steps);
+        c.learning_rate = 3e-3;
+        c
+    };
+    let decayed = |steps| {
+        let mut c = constant(steps);
+        c.learning_rate_decay = LearningRateDecay {
+            start_step: Some(6),
+            final_fraction: 0.0,
+        };
+        c
+    };
+    // Straight: 12 steps, the rate decayed over steps 6..12.
+    let straight = pretrain_support::scratch("decay-straight");
+    run_pretrain(&decayed(12), &data, &straight, false, &mut |_| {}).unwrap();
+    // Annealed: 6 steps at a constant rate, then `--resume` with the decay
+    // (a changed schedule is accepted, like a changed `steps`).
+    let annealed = pretrain_support::scratch("decay-annealed");
+    run_pretrain(&constant(6), &data, &annealed, false, &mut |_| {}).unwrap();
+    let report = run_pretrain(&decayed(12), &data, &annealed, true, &mut |_| {}).unwrap();
+    assert_eq!(report.start_step, 6);
+    assert_same_networks(&straight, &annealed);
+    // Without the decay the last 6 steps move the weights further.
+    let kept = pretrain_support::scratch("decay-kept");
+    run_pretrain(&constant(6), &data, &kept, false, &mut |_| {}).unwrap();
+    let at6 = tensors(&latest_checkpoint(&kept));
+    run_pretrain(&constant(12), &data, &kept, true, &mut |_| {}).unwrap();
+    let moved = |dir: &std::path::Path| -> f64 {
+        tensors(&latest_checkpoint(dir))
+            .iter()
+            .zip(&at6)
+            .filter(|((n, _), _)| n.starts_with("actor.") || n.starts_with("encoder."))
+            .filter(|((n, _), _)| !n.contains("running"))
+            .flat_map(|((_, v), (_, w))| v.iter().zip(w))
+            .map(|(v, w)| (f64::from(f32::from_bits(*v)) - f64::from(f32::from_bits(*w))).powi(2))
+            .sum()
+    };
+    let (m_constant, m_annealed) = (moved(&kept), moved(&annealed));
+    assert!(
+        m_annealed > 0.0 && m_annealed < m_constant,
+        "annealed moved {m_annealed}, constant {m_constant}"
+    );
+    // A decay that cannot run is refused by name, before anything is written.
+    let mut bad = decayed(12);
+    bad.learning_rate_decay.start_step = Some(12);
+    let err = bad.validate().unwrap_err();
+    assert!(
+        err.to_string().contains("learning_rate_decay.start_step"),
+        "{err}"
+    );
+    for d in [data, straight, annealed, kept] {
         let _ = std::fs::remove_dir_all(d);
     }
 }

@@ -3,6 +3,7 @@
 //! atomic checkpoints, bit-for-bit `--resume` and loss curves.
 
 pub mod batch_sampler;
+pub mod learning_rate_decay;
 pub mod loaded_dataset;
 pub mod loss_log;
 pub mod pednet_checkpoint;
@@ -18,6 +19,7 @@ pub mod td3bc_trainer;
 pub mod train_state;
 
 pub use batch_sampler::{HindsightPick, HindsightSampler, step_rng};
+pub use learning_rate_decay::LearningRateDecay;
 pub use loaded_dataset::{LoadedDataset, Segment};
 pub use loss_log::{LossLog, LossRow};
 pub use pednet_checkpoint::{load_pednet, save_pednet};

@@ -4,7 +4,8 @@
 //! comment; [`PretrainConfig::validate`] names the offending field. The
 //! resolved config is printed at start, saved as `config.json` in the
 //! checkpoint directory and recorded in every checkpoint header, and a
-//! `--resume` refuses a checkpoint whose config differs (except `steps`).
+//! `--resume` refuses a checkpoint whose config differs (except `steps` and
+//! `learning_rate_decay`, which only shape the steps still to come).
 
 use std::fmt;
 use std::path::PathBuf;
@@ -17,6 +18,7 @@ use crate::backend::DeviceKind;
 use crate::objective::SacsonObjectiveConfig;
 use crate::pednet::PedNetConfig;
 use crate::presets::NetworkPreset;
+use crate::pretrain::learning_rate_decay::LearningRateDecay;
 use crate::pretrain::pretrain_error::PretrainError;
 
 /// What `selfi pretrain` trains.
@@ -196,6 +198,10 @@ pub struct PretrainConfig {
     pub learning_rate: f64,
     /// Adam learning rate of the critics, TD3+BC only (default: `3e-4`).
     pub critic_learning_rate: f64,
+    /// Optional cosine decay of both learning rates over the last steps
+    /// (default: off, constant rates). A `--resume` may change it, e.g. to
+    /// anneal a finished run: `start_step = <its step>` and a larger `steps`.
+    pub learning_rate_decay: LearningRateDecay,
     /// Seed of the initial weights and of every batch (default: `0`).
     pub seed: u64,
     /// Write a checkpoint every this many steps (and at the end) (default: `500`).
@@ -233,6 +239,7 @@ impl Default for PretrainConfig {
             batch_size: 32,
             learning_rate: 3e-4,
             critic_learning_rate: 3e-4,
+            learning_rate_decay: LearningRateDecay::default(),
             seed: 0,
             checkpoint_every: 500,
             log_every: 10,
@@ -301,6 +308,9 @@ impl PretrainConfig {
             self.critic_learning_rate.is_finite() && self.critic_learning_rate > 0.0,
             "must be a positive number",
         )?;
+        if let Some((field, what)) = self.learning_rate_decay.problem(self.steps) {
+            return Err(PretrainError::config(field, what));
+        }
         positive(
             "checkpoint_every",
             self.checkpoint_every >= 1,
@@ -401,6 +411,11 @@ impl PretrainConfig {
             ));
         }
         Ok(())
+    }
+
+    /// The factor on both learning rates at optimiser step `step` (0-based).
+    pub fn learning_rate_scale(&self, step: u64) -> f64 {
+        self.learning_rate_decay.scale(step, self.steps)
     }
 
     /// The config as JSON (for headers and `config.json`).

@@ -10,7 +10,7 @@
 //! ```text
 //! tau  = pi_theta(g_phi(I_t..I_{t-6}, I_goal), a_{t-1}, r_r)      [B, 8, 2]
 //! J    = sum_t r^pose_t + r^geom_t + r^ped_t + r^reg_t             [B]
-//! loss = -mean_B J ;  (phi, theta) <- Adam(grad loss), lr = learning_rate
+//! loss = -mean_B J ;  (phi, theta) <- Adam(grad loss), lr = learning_rate * decay(step)
 //! ```
 //!
 //! During the first `pose_warmup_steps` steps the three penalties are scaled
@@ -27,6 +27,7 @@ use crate::checkpoint::{Checkpoint, CheckpointWriter};
 use crate::objective::SacsonObjective;
 use crate::pednet::PedNet;
 use crate::policy::{Policy, PolicyConfig};
+use crate::pretrain::learning_rate_decay::LearningRateDecay;
 use crate::pretrain::policy_batch::{DeviceBatch, HostBatch};
 use crate::pretrain::pretrain_config::PretrainConfig;
 use crate::pretrain::pretrain_error::PretrainError;
@@ -45,6 +46,8 @@ pub struct SacsonTrainer {
     pednet: Option<PedNet>,
     device: Device,
     learning_rate: f64,
+    decay: LearningRateDecay,
+    steps: u64,
     robot_radius: f32,
     pose_warmup_steps: u64,
 }
@@ -83,6 +86,8 @@ impl SacsonTrainer {
             pednet,
             device,
             learning_rate: config.learning_rate,
+            decay: config.learning_rate_decay,
+            steps: config.steps,
             robot_radius: config.robot_radius,
             pose_warmup_steps: config.pose_warmup_steps,
         })
@@ -105,7 +110,7 @@ impl SacsonTrainer {
     ///
     /// [`PretrainError::Objective`] (shapes, missing PedNet).
     pub fn step(&mut self, batch: &HostBatch) -> Result<Vec<f32>, PretrainError> {
-        self.step_scaled(batch, 1.0)
+        self.step_scaled(batch, 1.0, self.learning_rate)
     }
 
     /// The scale of the penalties at optimiser step `step` (0-based):
@@ -118,16 +123,23 @@ impl SacsonTrainer {
         }
     }
 
-    /// One Adam step of optimiser step `step` (the warm-up applies).
+    /// One Adam step of optimiser step `step` (the warm-up and the learning
+    /// rate decay apply).
     ///
     /// # Errors
     ///
     /// As [`SacsonTrainer::step`].
     pub fn step_at(&mut self, step: u64, batch: &HostBatch) -> Result<Vec<f32>, PretrainError> {
-        self.step_scaled(batch, self.penalty_scale(step))
+        let lr = self.learning_rate * self.decay.scale(step, self.steps);
+        self.step_scaled(batch, self.penalty_scale(step), lr)
     }
 
-    fn step_scaled(&mut self, batch: &HostBatch, scale: f32) -> Result<Vec<f32>, PretrainError> {
+    fn step_scaled(
+        &mut self,
+        batch: &HostBatch,
+        scale: f32,
+        learning_rate: f64,
+    ) -> Result<Vec<f32>, PretrainError> {
         let inputs = DeviceBatch::new(batch, self.robot_radius, &self.device)?;
         let objective_inputs = DeviceBatch::objective_inputs(batch, &self.device)?;
         let tau = self
@@ -152,7 +164,7 @@ impl SacsonTrainer {
         let grads = GradientsParams::from_grads(loss.backward(), &self.policy);
         self.policy = self
             .optimizer
-            .step(self.learning_rate, self.policy.clone(), grads);
+            .step(learning_rate, self.policy.clone(), grads);
         Ok(values)
     }
 

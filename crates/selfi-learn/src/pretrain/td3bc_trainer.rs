@@ -39,6 +39,7 @@ use crate::checkpoint::{Checkpoint, CheckpointWriter};
 use crate::critic::{CriticConfig, TwinCritic};
 use crate::encoder::{Encoder, images_to_input};
 use crate::policy::PolicyConfig;
+use crate::pretrain::learning_rate_decay::LearningRateDecay;
 use crate::pretrain::policy_batch::HostBatch;
 use crate::pretrain::polyak::polyak_update;
 use crate::pretrain::pretrain_config::{PretrainConfig, Td3BcConfig};
@@ -73,6 +74,8 @@ pub struct Td3BcTrainer {
     plain: Device,
     actor_lr: f64,
     critic_lr: f64,
+    decay: LearningRateDecay,
+    steps: u64,
     robot_radius: f32,
 }
 
@@ -128,6 +131,8 @@ impl Td3BcTrainer {
             plain,
             actor_lr: config.learning_rate,
             critic_lr: config.critic_learning_rate,
+            decay: config.learning_rate_decay,
+            steps: config.steps,
             robot_radius: config.robot_radius,
         })
     }
@@ -158,6 +163,7 @@ impl Td3BcTrainer {
         let b = batch.len();
         let size = batch.size;
         let n = 48 * size * size;
+        let lr_scale = self.decay.scale(step, self.steps);
         let o = &self.options;
         let images = images_to_input(&batch.images[..b * n], b, size, &self.device)?;
         let next_images = images_to_input(&batch.images[b * n..], b, size, &self.plain)?;
@@ -210,9 +216,9 @@ impl Td3BcTrainer {
         let critic_loss = (q1 - y.clone()).square().mean() + (q2 - y).square().mean();
         let critic_value = critic_loss.clone().into_scalar::<f32>();
         let grads = GradientsParams::from_grads(critic_loss.backward(), &self.online);
-        self.online = self
-            .critic_optimizer
-            .step(self.critic_lr, self.online.clone(), grads);
+        self.online =
+            self.critic_optimizer
+                .step(self.critic_lr * lr_scale, self.online.clone(), grads);
 
         let mut values = vec![critic_value, f32::NAN, f32::NAN, f32::NAN];
         if step.is_multiple_of(u64::from(o.policy_delay)) {
@@ -229,9 +235,9 @@ impl Td3BcTrainer {
             let actor_loss = q_mean.mul_scalar(-lambda) + bc;
             values[1] = actor_loss.clone().into_scalar::<f32>();
             let grads = GradientsParams::from_grads(actor_loss.backward(), &self.actor);
-            self.actor = self
-                .actor_optimizer
-                .step(self.actor_lr, self.actor.clone(), grads);
+            self.actor =
+                self.actor_optimizer
+                    .step(self.actor_lr * lr_scale, self.actor.clone(), grads);
             let target = std::mem::replace(
                 &mut self.target,
                 CriticSide {

@@ -108,7 +108,8 @@ pub fn load_optimizer(
 }
 
 /// Checks that `checkpoint` was written by a run of `config` (everything but
-/// `steps` equal) and returns its step counter.
+/// `steps` and `learning_rate_decay` equal: they only shape the steps still
+/// to come) and returns its step counter.
 ///
 /// # Errors
 ///
@@ -123,6 +124,7 @@ pub fn resume_step(checkpoint: &Checkpoint, config: &PretrainConfig) -> Result<u
     for v in [&mut stored, &mut wanted] {
         if let Some(o) = v.as_object_mut() {
             o.remove("steps");
+            o.remove("learning_rate_decay");
         }
     }
     if let Some(field) = first_difference("config", &stored, &wanted) {
