@@ -14,7 +14,12 @@ For each run directory written by `selfi eval` (or the `eval/` folder of a
   loop cannot jump), and the step's signed progress goes to whoever drove
   that step. A step that triggers an intervention counts as teleoperated;
 - the net route progress (m) and the longest stretch of route progress
-  made without help (m).
+  made without help (m);
+- the static contacts the controller made itself (the CO of the metrics:
+  rising edges of the static-contact flag on steps that are not
+  teleoperated), by what the robot's centre was nearest to: `wall`, `glass`,
+  `furniture`, `thin_legged` (small objects on thin legs, e.g. chairs) or
+  `small_object` (the rest, the small-obstacle set of the run included).
 
 The step share undersells a policy that needs slow recoveries; the progress
 share says how much of the lap it drove. Standard library only (Python >=
@@ -31,12 +36,8 @@ SPACING = 0.05  # m between resampled route points
 BACK, AHEAD = 40, 80  # search window around the previous projection (points)
 
 
-def route_points(scenario_source):
+def route_points(scenario):
     """The closed route resampled every SPACING metres."""
-    try:
-        scenario = json.loads(scenario_source)
-    except json.JSONDecodeError:
-        scenario = tomllib.loads(scenario_source)
     waypoints = [tuple(map(float, p)) for p in scenario["route"]["waypoints"]]
     if waypoints[0] != waypoints[-1]:
         waypoints.append(waypoints[0])
@@ -45,6 +46,51 @@ def route_points(scenario_source):
         n = max(2, int(math.hypot(bx - ax, by - ay) / SPACING))
         points.extend((ax + (bx - ax) * k / n, ay + (by - ay) * k / n) for k in range(n))
     return points
+
+
+def segment_distance(p, a, b):
+    (px, py), (ax, ay), (bx, by) = p, a, b
+    dx, dy = bx - ax, by - ay
+    length2 = dx * dx + dy * dy
+    t = 0.0 if length2 == 0 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / length2))
+    return math.hypot(px - ax - t * dx, py - ay - t * dy)
+
+
+def shape_distance(p, shape):
+    """Signed distance from p to a scenario shape (`box` or `circle`)."""
+    cx, cy = shape["center"]
+    if shape["type"] == "circle":
+        return math.hypot(p[0] - cx, p[1] - cy) - shape["radius"]
+    (w, h), a = shape["size"], shape.get("angle", 0.0)
+    x, y = p[0] - cx, p[1] - cy
+    x, y = math.cos(a) * x + math.sin(a) * y, -math.sin(a) * x + math.cos(a) * y
+    qx, qy = abs(x) - w / 2, abs(y) - h / 2
+    return math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0)
+
+
+def static_elements(scenario, obstacle_set):
+    """(kind, distance function) for every static element present in the run."""
+    elements = []
+    for key, kind in (("walls", "wall"), ("glass", "glass")):
+        for wall in scenario.get(key, []):
+            pts = wall["points"]
+            for a, b in zip(pts[:-1], pts[1:]):
+                elements.append((kind, lambda p, a=a, b=b: segment_distance(p, a, b)))
+    for item in scenario.get("furniture", []):
+        elements.append(("furniture", lambda p, s=item["shape"]: shape_distance(p, s)))
+    for item in scenario.get("small_objects", []):
+        if item.get("set", "always") not in ("always", obstacle_set):
+            continue
+        kind = "thin_legged" if item.get("thin_legged") else "small_object"
+        elements.append((kind, lambda p, s=item["shape"]: shape_distance(p, s)))
+    return elements
+
+
+def load_scenario(source):
+    try:
+        return json.loads(source)
+    except json.JSONDecodeError:
+        return tomllib.loads(source)
 
 
 def nearest(points, x, y, candidates):
@@ -59,7 +105,11 @@ def analyse(run_dir):
     header = json.loads(lines[0])
     if "scenario_source" not in header:
         raise SystemExit(f"{path}: line 1 is not a trajectory header (no scenario_source)")
-    points = route_points(header["scenario_source"])
+    scenario = load_scenario(header["scenario_source"])
+    points = route_points(scenario)
+    elements = static_elements(scenario, header.get("obstacle_set", "none"))
+    contacts = {}
+    in_contact = False
     count = len(points)
     causes = {}
     steps = driven_steps = 0
@@ -77,6 +127,11 @@ def analyse(run_dir):
         helped = record["teleoperated"] or bool(cause)
         driven_steps += not helped
         x, y = record["pose"]["x"], record["pose"]["y"]
+        touching = record["contacts"]["static"]
+        if touching and not in_contact and not record["teleoperated"] and elements:
+            kind = min(elements, key=lambda e: e[1]((x, y)))[0]
+            contacts[kind] = contacts.get(kind, 0) + 1
+        in_contact = touching
         if index is None:
             index = nearest(points, x, y, range(count))
             continue
@@ -101,6 +156,7 @@ def analyse(run_dir):
         "route_progress_m": total * SPACING,
         "driven_progress_share": driven / total if total > 0 else 0.0,
         "longest_unaided_m": longest * SPACING,
+        "static_contacts": contacts,
     }
 
 
@@ -118,7 +174,8 @@ def main(argv):
         print(
             f"{r['run']}: interventions {causes}; driven {100 * r['driven_step_share']:.0f} % of "
             f"{r['steps']} steps and {100 * r['driven_progress_share']:.0f} % of "
-            f"{r['route_progress_m']:.0f} m route progress; longest unaided {r['longest_unaided_m']:.1f} m"
+            f"{r['route_progress_m']:.0f} m route progress; longest unaided {r['longest_unaided_m']:.1f} m; "
+            f"static contacts: {', '.join(f'{k} {v}' for k, v in sorted(r['static_contacts'].items())) or 'none'}"
         )
 
 

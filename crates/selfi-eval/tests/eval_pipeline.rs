@@ -183,6 +183,16 @@ fn autonomy_script_reads_the_run() {
         (harness - share).abs() < 0.03,
         "harness driven_share {harness} vs autonomy.py {share}"
     );
+    // Its static contacts by kind add up to the metrics' CO.
+    let kinds = run["static_contacts"].as_object().unwrap();
+    let by_kind: u64 = kinds.values().map(|v| v.as_u64().unwrap()).sum();
+    let co: u64 = report.scored.laps.iter().map(|l| u64::from(l.co)).sum();
+    assert_eq!(by_kind, co, "contacts by kind {kinds:?}");
+    let known = ["wall", "glass", "furniture", "thin_legged", "small_object"];
+    assert!(
+        kinds.keys().all(|k| known.contains(&k.as_str())),
+        "{kinds:?}"
+    );
     let _ = std::fs::remove_dir_all(&tmp);
 }
 

@@ -465,6 +465,21 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_anneal_config_parses_and_validates() {
+        let text = include_str!("../../../../assets/demo/sacson-anneal.toml");
+        let mut c: PretrainConfig = toml::from_str(text).unwrap();
+        assert_eq!(c.learning_rate_decay.start_step, Some(12000));
+        c.pednet_checkpoint = Some("p.safetensors".into());
+        c.steps = 15000;
+        c.validate().unwrap();
+        assert_eq!(c.learning_rate_scale(11_999), 1.0);
+        assert!((c.learning_rate_scale(14_999) - 0.05).abs() < 1e-12);
+        // With the 6,000 steps of the default run the decay cannot start.
+        c.steps = 6000;
+        assert!(c.validate().unwrap_err().to_string().contains("start_step"));
+    }
+
+    #[test]
     fn methods_parse_and_pose_only_keeps_only_the_pose_term() {
         for m in PretrainMethod::ALL {
             assert_eq!(m.name().parse::<PretrainMethod>().unwrap(), m);
