@@ -470,10 +470,10 @@ mod tests {
         let mut c: PretrainConfig = toml::from_str(text).unwrap();
         assert_eq!(c.learning_rate_decay.start_step, Some(12000));
         c.pednet_checkpoint = Some("p.safetensors".into());
-        c.steps = 15000;
+        c.steps = 13500;
         c.validate().unwrap();
         assert_eq!(c.learning_rate_scale(11_999), 1.0);
-        assert!((c.learning_rate_scale(14_999) - 0.05).abs() < 1e-12);
+        assert!((c.learning_rate_scale(13_499) - 0.05).abs() < 1e-12);
         // With the 6,000 steps of the default run the decay cannot start.
         c.steps = 6000;
         assert!(c.validate().unwrap_err().to_string().contains("start_step"));
