@@ -491,7 +491,8 @@ mod tests {
 
     #[test]
     fn driven_share_gives_each_record_its_progress_along_the_route() {
-        // Route along y = 0 from 0 to 10 m and back (a 20 m loop). The hand
+        // Route along y = 0 from 0 to 10 m and back along y = 0.5 (a 21 m
+        // loop). The hand
         // log advances 0.5 m per record; record 2 is teleoperated and record
         // 5 triggers an intervention, so lap 0 (records 0..4, 2 m) was
         // driven 1.5 m of 2 and lap 1 (records 4..8, 2 m) 1.5 m of 2.
