@@ -6,7 +6,8 @@ Usage: autonomy.py [--json] RUN_DIR [RUN_DIR ...]
 For each run directory written by `selfi eval` (or the `eval/` folder of a
 `selfi train` run) it prints:
 
-- the interventions by cause (`collision`, `off_route`, `stuck`);
+- the interventions by cause (`pedestrian_contact`, `stuck_in_contact`,
+  `stuck`, `off_route`; `collision` under the older `every_contact` rule);
 - the share of control steps the controller drove (not teleoperated);
 - the share of the net progress along the route that the controller made:
   the route (from the logged scenario) is resampled every 5 cm, each step's
@@ -20,6 +21,11 @@ For each run directory written by `selfi eval` (or the `eval/` folder of a
   teleoperated), by what the robot's centre was nearest to: `wall`, `glass`,
   `furniture`, `thin_legged` (small objects on thin legs, e.g. chairs) or
   `small_object` (the rest, the small-obstacle set of the run included).
+  Small objects are taken as placed from the header's `placed_objects`
+  (format version 2); a version-1 log falls back to the scenario's
+  un-jittered positions;
+- the static contacts made while teleoperated (rising edges on
+  teleoperated steps; the scripted teleoperator should make none).
 
 The step share undersells a policy that needs slow recoveries; the progress
 share says how much of the lap it drove. Standard library only (Python >=
@@ -68,8 +74,11 @@ def shape_distance(p, shape):
     return math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0)
 
 
-def static_elements(scenario, obstacle_set):
-    """(kind, distance function) for every static element present in the run."""
+def static_elements(scenario, obstacle_set, placed=None):
+    """(kind, distance function) for every static element present in the run.
+
+    `placed` is the header's `placed_objects` (small objects after jitter);
+    without it the scenario's small objects of the run's set are used."""
     elements = []
     for key, kind in (("walls", "wall"), ("glass", "glass")):
         for wall in scenario.get(key, []):
@@ -78,6 +87,10 @@ def static_elements(scenario, obstacle_set):
                 elements.append((kind, lambda p, a=a, b=b: segment_distance(p, a, b)))
     for item in scenario.get("furniture", []):
         elements.append(("furniture", lambda p, s=item["shape"]: shape_distance(p, s)))
+    if placed is not None:
+        for item in placed:
+            elements.append((item["kind"], lambda p, s=item["shape"]: shape_distance(p, s)))
+        return elements
     for item in scenario.get("small_objects", []):
         if item.get("set", "always") not in ("always", obstacle_set):
             continue
@@ -107,7 +120,9 @@ def analyse(run_dir):
         raise SystemExit(f"{path}: line 1 is not a trajectory header (no scenario_source)")
     scenario = load_scenario(header["scenario_source"])
     points = route_points(scenario)
-    elements = static_elements(scenario, header.get("obstacle_set", "none"))
+    placed = header.get("placed_objects")  # None: version 1, or not listed
+    elements = static_elements(scenario, header.get("obstacle_set", "none"), placed)
+    teleop_contacts = 0
     contacts = {}
     in_contact = False
     count = len(points)
@@ -131,6 +146,8 @@ def analyse(run_dir):
         if touching and not in_contact and not record["teleoperated"] and elements:
             kind = min(elements, key=lambda e: e[1]((x, y)))[0]
             contacts[kind] = contacts.get(kind, 0) + 1
+        if touching and not in_contact and record["teleoperated"]:
+            teleop_contacts += 1
         in_contact = touching
         if index is None:
             index = nearest(points, x, y, range(count))
@@ -157,6 +174,7 @@ def analyse(run_dir):
         "driven_progress_share": driven / total if total > 0 else 0.0,
         "longest_unaided_m": longest * SPACING,
         "static_contacts": contacts,
+        "teleoperated_static_contacts": teleop_contacts,
     }
 
 
@@ -175,7 +193,8 @@ def main(argv):
             f"{r['run']}: interventions {causes}; driven {100 * r['driven_step_share']:.0f} % of "
             f"{r['steps']} steps and {100 * r['driven_progress_share']:.0f} % of "
             f"{r['route_progress_m']:.0f} m route progress; longest unaided {r['longest_unaided_m']:.1f} m; "
-            f"static contacts: {', '.join(f'{k} {v}' for k, v in sorted(r['static_contacts'].items())) or 'none'}"
+            f"static contacts: {', '.join(f'{k} {v}' for k, v in sorted(r['static_contacts'].items())) or 'none'}; "
+            f"while teleoperated: {r['teleoperated_static_contacts']}"
         )
 
 

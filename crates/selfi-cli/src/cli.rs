@@ -245,7 +245,7 @@ pub struct TrainArgs {
     /// Built-in scenario (`env1`, `env2`, `env3`) or a path to a TOML/JSON file (default: env1).
     #[arg(long)]
     pub scenario: Option<String>,
-    /// `selfi` (default) or `sacson-ft`.
+    /// `selfi` (default), `sacson-ft` (SACSoN fine-tuning as the paper describes it: 76 online transitions, an actor step every update) or `sacson-ft-matched` (SELFI's 38 + 38 batches and actor-step rate).
     #[arg(long)]
     pub method: Option<String>,
     /// Policy checkpoint to start from (the SACSoN policy from `selfi pretrain --method sacson`).

@@ -91,6 +91,8 @@ pub fn intervention_code(trigger: Option<InterventionTrigger>) -> u8 {
         Some(InterventionTrigger::Collision) => 1,
         Some(InterventionTrigger::Stuck) => 2,
         Some(InterventionTrigger::OffRoute) => 3,
+        Some(InterventionTrigger::PedestrianContact) => 4,
+        Some(InterventionTrigger::StuckInContact) => 5,
     }
 }
 
@@ -101,6 +103,8 @@ pub fn intervention_from_code(code: u8) -> Result<Option<InterventionTrigger>, u
         1 => Ok(Some(InterventionTrigger::Collision)),
         2 => Ok(Some(InterventionTrigger::Stuck)),
         3 => Ok(Some(InterventionTrigger::OffRoute)),
+        4 => Ok(Some(InterventionTrigger::PedestrianContact)),
+        5 => Ok(Some(InterventionTrigger::StuckInContact)),
         other => Err(other),
     }
 }
@@ -116,9 +120,11 @@ mod tests {
             Some(InterventionTrigger::Collision),
             Some(InterventionTrigger::Stuck),
             Some(InterventionTrigger::OffRoute),
+            Some(InterventionTrigger::PedestrianContact),
+            Some(InterventionTrigger::StuckInContact),
         ] {
             assert_eq!(intervention_from_code(intervention_code(t)), Ok(t));
         }
-        assert_eq!(intervention_from_code(4), Err(4));
+        assert_eq!(intervention_from_code(6), Err(6));
     }
 }

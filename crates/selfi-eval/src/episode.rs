@@ -5,7 +5,11 @@
 //! [`ControlInput`]; the controller (or, during an intervention, the scripted
 //! teleoperator) picks the command; the robot executes it; ground truth
 //! updates route progress, laps and the intervention monitor; the step is
-//! logged. The last autonomous step before an intervention is *truncated*
+//! logged. At a trigger the robot is stopped where it is (the operator's
+//! emergency stop: queued commands are dropped, [`emergency_stop`]) and the teleoperator takes
+//! over on the next step; it plans on the world as placed in this episode
+//! and sends only commands it can stop from without contact
+//! ([`crate::teleop_safety`]). The last autonomous step before an intervention is *truncated*
 //! (no bootstrap across the teleoperation gap), never terminated; the task is
 //! continuing, so no step is ever terminated here.
 //!
@@ -24,12 +28,15 @@ use selfi_sim::simulator::Simulator;
 use serde::{Deserialize, Serialize};
 
 use crate::harness_error::HarnessError;
-use crate::intervention::{InterventionConfig, InterventionMonitor, InterventionTrigger};
+use crate::intervention::{
+    InterventionConfig, InterventionMonitor, InterventionTrigger, MonitorSample,
+};
 use crate::map_recording::record_map;
 use crate::occupancy_grid::OccupancyGrid;
 use crate::route_progress::{ProgressTracker, RoutePolyline};
+use crate::teleop_safety::StoppingCheck;
 use crate::teleoperator::{ScriptedTeleoperator, TeleopConfig};
-use crate::trajectory_log::{LogKind, PoseRecord, StepFlags};
+use crate::trajectory_log::{ContactFlags, LogKind, PlacedObject, PoseRecord, StepFlags};
 use crate::{StepRecord, TrajectoryHeader, TrajectoryWriter};
 
 /// How an episode runs.
@@ -44,7 +51,9 @@ pub struct EpisodeConfig {
     pub intervention: InterventionConfig,
     /// The scripted teleoperator.
     pub teleop: TeleopConfig,
-    /// Clearance of the teleoperator's planning grid (default: `0.4` m).
+    /// Clearance of the teleoperator's planning grid, robot body radius plus
+    /// margin (default: `0.4` m). The grid is rasterised from the episode's
+    /// world after its reset, i.e. with the small objects as placed.
     pub teleop_clearance: f32,
     /// Window of the ground-truth route-progress search (default: `3.0` m).
     pub progress_window: f32,
@@ -222,7 +231,8 @@ pub fn start_episode(
         controller,
     )
     .with_start_pose(PoseRecord::from(&sim.truth().robot_pose))
-    .with_route(sim.world().route.clone());
+    .with_route(sim.world().route.clone())
+    .with_placed_objects(PlacedObject::small_objects_of(scenario, sim.world()));
     Ok(EpisodeStart {
         sim,
         first_observation,
@@ -301,7 +311,13 @@ pub fn run_episode_with_log(
             .then(|| sim.reconstruction_depth());
         let teleoperated = teleop.is_active();
         let action = if teleoperated {
-            match teleop.act(&gt_before) {
+            let guard = StoppingCheck {
+                robot: sim.robot(),
+                map: sim.world(),
+                pedestrians: &gt_before.pedestrians,
+                margin: config.teleop.safety_margin,
+            };
+            match teleop.act(&gt_before, &guard) {
                 Some(a) => a,
                 None => {
                     hand_back(sim, &mut teleop, &mut tracker, &mut outcome)?;
@@ -320,10 +336,18 @@ pub fn run_episode_with_log(
         let trigger = if teleoperated {
             None
         } else {
-            monitor.check(gt.time, obs.events.collision, cumulative, off_route)
+            let contacts = ContactFlags::from_contacts(&gt.contacts);
+            monitor.check(&MonitorSample {
+                time: gt.time,
+                static_contact: contacts.static_obstacle,
+                pedestrian_contact: contacts.pedestrian,
+                progress: cumulative,
+                distance_to_route: off_route,
+            })
         };
         if let Some(t) = trigger {
             outcome.interventions.push((outcome.steps, t));
+            emergency_stop(sim);
             if !teleop.engage(&gt, cumulative) {
                 carry(sim, &mut teleop, &mut tracker, &mut outcome)?;
             }
@@ -381,6 +405,38 @@ pub fn run_episode_with_log(
     outcome.laps = tracker.laps();
     outcome.time = sim.time();
     Ok(outcome)
+}
+
+/// The operator's emergency stop at a takeover: the robot is put at rest
+/// where it is, its queued command (the controller's last) dropped, so the
+/// teleoperator starts from rest. A body touching an obstacle (its surface a
+/// few micrometres inside the contact distance) is first eased out of the
+/// contact, by at most 1 cm, in the direction of most clearance.
+fn emergency_stop(sim: &mut Simulator) {
+    let pose = sim.truth().robot_pose;
+    if sim.set_robot_pose(pose).is_ok() {
+        return;
+    }
+    let p: Point2<f32> = pose.translation.vector.into();
+    let theta = pose_theta(&pose);
+    for r in [0.001f32, 0.003, 0.01] {
+        let mut candidates: Vec<(f32, Point2<f32>)> = (0..16)
+            .map(|k| {
+                let a = k as f32 / 16.0 * std::f32::consts::TAU;
+                let q = p + nalgebra::Vector2::new(a.cos(), a.sin()) * r;
+                (sim.world().distance_to_static(q, 1.0), q)
+            })
+            .collect();
+        candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (_, q) in candidates {
+            if sim
+                .set_robot_pose(selfi_core::pose_from_xyt(q.x, q.y, theta))
+                .is_ok()
+            {
+                return;
+            }
+        }
+    }
 }
 
 /// The teleoperator stopped driving: if it timed out before the rejoin

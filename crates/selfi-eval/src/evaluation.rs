@@ -16,7 +16,6 @@ use selfi_nav::{Controller, MapRecorderConfig, NavigationStackConfig, SamplingPl
 use selfi_sim::scenario::{ObstacleSet, Scenario};
 use selfi_sim::sim_config::SimConfig;
 use selfi_sim::simulator::Simulator;
-use selfi_sim::world::StaticWorld;
 use serde::{Deserialize, Serialize};
 
 use crate::episode::{
@@ -25,6 +24,7 @@ use crate::episode::{
 };
 use crate::figures::{TrajectoryFigureConfig, render_trajectory_svg};
 use crate::harness_error::HarnessError;
+use crate::logged_world::world_of_log;
 use crate::trajectory_log::PedestrianRecord;
 use crate::world_map::map_drawing;
 use crate::{
@@ -255,7 +255,8 @@ fn run_counterfactual(
 }
 
 /// Recompute the metrics of a run directory from its logs alone: the world
-/// is rebuilt from the scenario text, obstacle set and seed in the header.
+/// is the header's scenario text with its placed small objects
+/// ([`world_of_log`]; a version-1 log's from the obstacle set and seed).
 pub fn score_run(
     run_dir: &Path,
     metrics: &MetricsConfig,
@@ -269,11 +270,7 @@ pub fn score_run(
         None
     };
     let header = log.header.clone();
-    let scenario = Scenario::from_toml_str(
-        &header.scenario_source,
-        &format!("{} (embedded in {})", header.scenario, files::TRAJECTORY),
-    )?;
-    let world = StaticWorld::build(&scenario, header.obstacle_set, header.seed);
+    let (_, world) = world_of_log(&header, files::TRAJECTORY)?;
     let l = shortest_lap_length(&world, &header.route, shortest)?;
     let laps = lap_metrics(&log, &world, l, cf.as_ref(), metrics)?;
     let summary = RunSummary::new(&header, &laps);
@@ -289,9 +286,7 @@ pub fn write_run_reports(run_dir: &Path, scored: &ScoredRun) -> Result<(), Harne
     write_laps_csv(run_dir.join(files::LAPS), &scored.laps)?;
     write_summary_json(run_dir.join(files::SUMMARY), &scored.summary)?;
     let log: RobotLog = read_trajectory(run_dir.join(files::TRAJECTORY))?;
-    let scenario =
-        Scenario::from_toml_str(&scored.header.scenario_source, &scored.header.scenario)?;
-    let world = StaticWorld::build(&scenario, scored.header.obstacle_set, scored.header.seed);
+    let (scenario, world) = world_of_log(&scored.header, files::TRAJECTORY)?;
     let drawing = map_drawing(&scenario, &world);
     let fig = TrajectoryFigureConfig {
         title: Some(format!(

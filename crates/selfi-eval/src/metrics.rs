@@ -16,12 +16,16 @@
 //! | S | – | 1 when the lap was completed (interventions do not fail a lap), else 0 |
 //! | min_ped_dist | m | minimum `d_h` over the lap; empty when no pedestrian was present |
 //! | jerk_linear, jerk_angular | m/s^3, rad/s^3 | RMS jerk of the measured velocity, see [`crate::jerk`] |
-//! | ped_extra_path, ped_extra_time | m, s | pedestrian disturbance vs the counterfactual run, summed over pedestrians, see [`crate::pedestrian_disturbance`]; empty without a counterfactual log |
+//! | ped_extra_time | s | pedestrian disturbance vs the counterfactual run: the extra time each pedestrian needs to reach the same progress along its own route, added up over the lap's records and summed over pedestrians, see [`crate::pedestrian_disturbance`]; empty without a counterfactual log |
+//! | ped_delayed_share | – | share of the pedestrians present in the lap (with a preferred speed) whose extra time over the lap exceeds `disturbance.delayed_threshold_s` (1 s); empty without a counterfactual log or without pedestrians |
 //! | driven_share | – | share of the lap's net progress along the route made by the controller: each record's signed progress (its pose projected on the header's route, searched within `progress_window` of the previous projection, the first from the route start) goes to the controller unless the record is teleoperated or triggers an intervention; empty when the lap's net progress is not positive or the header has no route |
 //!
 //! The driven path of the first lap starts at the header's `start_pose`.
 //! With `include_teleoperated = false`, teleoperated records are left out of
 //! IDV, NCO, UFS, CP and CO (not of Int, the lap time or the path length).
+//! Int counts the triggers of the episode's intervention rule
+//! ([`crate::intervention`]): by default a static contact counts in CO but
+//! not in Int.
 
 use serde::{Deserialize, Serialize};
 
@@ -165,10 +169,10 @@ pub struct LapMetrics {
     pub jerk_linear: Option<f32>,
     /// RMS angular jerk (rad/s^3); `None` without samples.
     pub jerk_angular: Option<f32>,
-    /// Pedestrians' extra path length vs the counterfactual run, summed (m).
-    pub ped_extra_path: Option<f32>,
     /// Pedestrians' extra time vs the counterfactual run, summed (s).
     pub ped_extra_time: Option<f32>,
+    /// Share of the lap's pedestrians delayed by more than the threshold (1 s).
+    pub ped_delayed_share: Option<f32>,
     /// Lap time `t` (s).
     pub lap_time: f32,
     /// Driven path length `p` (m).
@@ -196,8 +200,8 @@ impl LapMetrics {
         "min_ped_dist",
         "jerk_linear",
         "jerk_angular",
-        "ped_extra_path",
         "ped_extra_time",
+        "ped_delayed_share",
         "lap_time",
         "path_length",
         "shortest_length",
@@ -221,8 +225,8 @@ impl LapMetrics {
             o(self.min_ped_dist),
             o(self.jerk_linear),
             o(self.jerk_angular),
-            o(self.ped_extra_path),
             o(self.ped_extra_time),
+            o(self.ped_delayed_share),
             f(self.lap_time),
             f(self.path_length),
             f(self.shortest_length),
@@ -295,8 +299,8 @@ pub fn lap_metrics(
             min_ped_dist: None,
             jerk_linear: None,
             jerk_angular: None,
-            ped_extra_path: None,
             ped_extra_time: None,
+            ped_delayed_share: None,
             lap_time: 0.0,
             path_length: 0.0,
             shortest_length,
@@ -352,9 +356,9 @@ pub fn lap_metrics(
         m.jerk_linear = rms(lap_jerk.iter().map(|j| j.0));
         m.jerk_angular = rms(lap_jerk.iter().map(|j| j.1));
         if let Some(d) = &disturbance {
-            let (path, time) = d.total_over(span.records.clone());
-            m.ped_extra_path = Some(path);
-            m.ped_extra_time = Some(time);
+            let totals = d.total_over(span.records.clone());
+            m.ped_extra_time = Some(totals.extra_time);
+            m.ped_delayed_share = totals.delayed_share;
         }
         out.push(m);
     }
@@ -569,7 +573,7 @@ mod tests {
         assert_eq!((b.spl, b.stl), (0.0, 0.0));
         // Constant velocity: zero jerk; lap 0 has samples from k = 2 only.
         assert_eq!((a.jerk_linear, a.jerk_angular), (Some(0.0), Some(0.0)));
-        assert_eq!((a.ped_extra_path, a.ped_extra_time), (None, None));
+        assert_eq!((a.ped_extra_time, a.ped_delayed_share), (None, None));
     }
 
     #[test]
@@ -668,7 +672,9 @@ mod tests {
         let laps = lap_metrics(&log, &map(), 1.5, Some(&cf), &MetricsConfig::default()).unwrap();
         assert_relative_eq!(laps[0].ped_extra_time.unwrap(), 2.0, epsilon = 1e-5);
         assert_relative_eq!(laps[1].ped_extra_time.unwrap(), 0.0, epsilon = 1e-5);
-        assert_relative_eq!(laps[0].ped_extra_path.unwrap(), 0.0, epsilon = 1e-5);
+        // One pedestrian, delayed 2 s (> 1 s) in lap 0, not in lap 1.
+        assert_eq!(laps[0].ped_delayed_share, Some(1.0));
+        assert_eq!(laps[1].ped_delayed_share, Some(0.0));
 
         let mut other = cf.clone();
         other.header.seed = 99;

@@ -67,8 +67,8 @@ pub const EXTRAS: [TableColumn; 6] = [
     col("min_ped_dist", "min d_h [m]", Better::Higher),
     col("jerk_linear", "jerk v [m/s³]", Better::Lower),
     col("jerk_angular", "jerk ω [rad/s³]", Better::Lower),
-    col("ped_extra_path", "ped. extra path [m]", Better::Lower),
     col("ped_extra_time", "ped. extra time [s]", Better::Lower),
+    col("ped_delayed_share", "ped. delayed > 1 s", Better::Lower),
     col("driven_share", "driven share", Better::Higher),
 ];
 

@@ -1,35 +1,38 @@
 //! Pedestrian disturbance versus the counterfactual run without the robot (S10.2).
 //!
 //! The counterfactual run (same scenario and pedestrian seed, no robot) gives
-//! each pedestrian's undisturbed path `c(t)`. In the robot run the same
-//! pedestrian walks `x(t)`. For each pedestrian and each robot record `k`:
+//! each pedestrian's undisturbed walk along its own scripted route: samples
+//! `c(t_j)` with arc length `a_j` (m). In the robot run the same pedestrian
+//! walks `x(t)`. For each pedestrian and each robot record `k` (time `t_k`):
 //!
-//! - **Reference progress** `s_c(k)`: arc length of `c` walked up to step
-//!   `k`. After the pedestrian left the counterfactual scene it continues
-//!   virtually at its preferred speed: `s_c = L + v_pref (t_k - t_end)`.
-//! - **Actual progress** `s_r(k)`: arc length of the projection of `x_k` onto
-//!   the polyline `c`, searched forward from the previous projection within
-//!   `projection_window_s` of counterfactual walking (monotone, so a path
-//!   that crosses itself is not short-cut).
-//! - **Walked distance** `w(k)`: path length of `x` up to `k`.
-//! - **Preferred speed** `v_pref`: the pedestrian's mean counterfactual
-//!   speed, `L / (t_end - t_start)`.
+//! - **Progress** `s(k)`: arc length of the projection of `x_k` onto the
+//!   polyline `c` (repeated points, from standing still, left out),
+//!   searched forward from the previous projection within
+//!   `projection_window_s` of walking at 1.5 m/s (7.5 m) and never decreasing
+//!   (a path that crosses itself is not short-cut; a sidestep around the
+//!   robot projects back onto the route and costs no progress).
+//! - **When the undisturbed self had that progress**: the interval
+//!   `[T_first(s), T_last(s)]` of counterfactual time during which its arc
+//!   length was `s` (a single instant while walking, an interval while it
+//!   stood still, e.g. at a scripted stop), by linear interpolation between
+//!   samples. After the pedestrian left the counterfactual scene (time
+//!   `t_end`, arc `L`) it continues virtually at its preferred speed `v_pref
+//!   = L / (t_end - t_start)`: `T(s) = t_end + (s - L) / v_pref` for `s > L`.
+//! - **Delay** `D(k)`: `t_k - T_last(s)` when later than the undisturbed
+//!   self, `t_k - T_first(s)` (negative) when earlier, `0` in between: the
+//!   extra time the pedestrian needs to reach the same progress along its
+//!   route. `None` for a pedestrian whose `v_pref` is below
+//!   `min_preferred_speed` (a standing person cannot be delayed this way).
 //!
-//! Both quantities are counted from the pedestrian's first appearance in the
-//! robot run (index 0 below):
-//!
-//! - **extra path length** (m) = `w(k) - (s_r(k) - s_r(0))`: distance walked
-//!   beyond the progress made along the undisturbed path (detours, dodging,
-//!   shuffling in place).
-//! - **extra time** (s) = `((s_c(k) - s_c(0)) - (s_r(k) - s_r(0))) / v_pref`:
-//!   the progress deficit against the undisturbed self, in seconds of
-//!   walking (waiting, slowing down). `None` for a pedestrian whose
-//!   `v_pref` is below `min_preferred_speed` (a standing person cannot be
-//!   delayed in this sense); its extra path still counts.
-//!
-//! Values are frozen while the pedestrian is absent from the robot run. The
-//! disturbance of a lap is the increase of these cumulative values over the
-//! lap's records, summed over pedestrians; laps therefore add up to the run.
+//! `D` is frozen while the pedestrian is absent from the robot run. The
+//! **extra time** of a pedestrian over a range of records (a lap) is the
+//! increase of `D` over it, so laps add up to the run; a robot that never
+//! gets in anyone's way scores 0, and one that blocks a corridor for 10 s
+//! delays each pedestrian waiting behind it by about 10 s. A pedestrian is
+//! **delayed** in a lap when its extra time over the lap exceeds
+//! `delayed_threshold_s` (default 1 s); the lap's **delayed share** is the
+//! share of the pedestrians present in the lap (with a preferred speed)
+//! that were delayed.
 
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -39,16 +42,23 @@ use serde::{Deserialize, Serialize};
 
 use crate::trajectory_log::{PedestrianFrame, StepRecord};
 
+/// Speed (m/s) that turns `projection_window_s` into route length: above
+/// any walking speed of the crowd (0.8–1.4 m/s).
+const PROJECTION_SPEED: f32 = 1.5;
+
 /// Configuration of the disturbance measure.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DisturbanceConfig {
     /// How far ahead along the counterfactual path the projection searches,
-    /// in seconds of counterfactual walking (default: `5.0` s).
+    /// in seconds of walking at 1.5 m/s (default: `5.0` s, i.e. 7.5 m).
     pub projection_window_s: f32,
     /// Pedestrians slower than this in the counterfactual run get no extra
     /// time (default: `0.1` m/s).
     pub min_preferred_speed: f32,
+    /// Extra time above which a pedestrian counts as delayed in a lap
+    /// (default: `1.0` s).
+    pub delayed_threshold_s: f32,
 }
 
 impl Default for DisturbanceConfig {
@@ -56,6 +66,7 @@ impl Default for DisturbanceConfig {
         Self {
             projection_window_s: 5.0,
             min_preferred_speed: 0.1,
+            delayed_threshold_s: 1.0,
         }
     }
 }
@@ -102,6 +113,15 @@ impl DisturbanceConfig {
                 ),
             });
         }
+        if !(self.delayed_threshold_s.is_finite() && self.delayed_threshold_s >= 0.0) {
+            return Err(DisturbanceError::InvalidConfig {
+                field: "delayed_threshold_s",
+                reason: format!(
+                    "must be finite and >= 0 s, found {}",
+                    self.delayed_threshold_s
+                ),
+            });
+        }
         Ok(())
     }
 }
@@ -111,30 +131,48 @@ impl DisturbanceConfig {
 pub struct PedestrianDisturbance {
     /// Pedestrian id.
     pub id: u32,
-    /// Extra path length (m).
-    pub extra_path: f32,
-    /// Extra time (s); `None` for a pedestrian without a usable preferred speed.
+    /// Whether it appears in any record of the range.
+    pub present: bool,
+    /// Extra time (s): the increase of its delay over the range; `None` for
+    /// a pedestrian without a usable preferred speed.
     pub extra_time: Option<f32>,
 }
 
-/// Cumulative disturbance of every pedestrian at every robot record.
+/// The disturbance of all pedestrians over a range of records.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DisturbanceTotals {
+    /// Extra time summed over pedestrians (s).
+    pub extra_time: f32,
+    /// Share of the pedestrians present (with a preferred speed) whose extra
+    /// time exceeds the threshold; `None` when none was present.
+    pub delayed_share: Option<f32>,
+}
+
+/// Cumulative delay of every pedestrian at every robot record.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DisturbanceSeries {
     /// Pedestrian ids, ascending.
     ids: Vec<u32>,
-    /// `extra_path[p][k]`: cumulative extra path of pedestrian `p` at record `k` (m).
-    extra_path: Vec<Vec<f32>>,
-    /// `extra_time[p][k]`: cumulative extra time (s), `None` without preferred speed.
-    extra_time: Vec<Option<Vec<f32>>>,
+    /// `delay[p][k]`: delay of pedestrian `p` at record `k` (s), frozen while
+    /// absent; `None` without preferred speed.
+    delay: Vec<Option<Vec<f32>>>,
+    /// `present[p][k]`: pedestrian `p` appears in record `k`.
+    present: Vec<Vec<bool>>,
+    /// Threshold of [`DisturbanceTotals::delayed_share`] (s).
+    delayed_threshold_s: f32,
 }
 
-/// The undisturbed path of one pedestrian.
+/// The undisturbed walk of one pedestrian.
 struct Reference {
     steps: Vec<u64>,
-    points: Vec<Point2<f32>>,
-    /// Arc length at each point (m).
+    times: Vec<f32>,
+    /// Arc length at each sample (m), non-decreasing (flat while standing).
     arc: Vec<f32>,
-    end_time: f32,
+    /// The walk's geometry without repeated points (standing still adds
+    /// none), for the projection.
+    points: Vec<Point2<f32>>,
+    /// Arc length at each of `points` (m), increasing.
+    points_arc: Vec<f32>,
     preferred_speed: Option<f32>,
 }
 
@@ -143,33 +181,90 @@ impl Reference {
         *self.arc.last().unwrap_or(&0.0)
     }
 
+    fn end_time(&self) -> f32 {
+        *self.times.last().unwrap_or(&0.0)
+    }
+
     /// Index of the last sample at or before `step`.
     fn index_at(&self, step: u64) -> Option<usize> {
         self.steps.partition_point(|&s| s <= step).checked_sub(1)
     }
 
-    /// Reference progress `s_c` at robot step `step`, time `time`.
-    fn progress_at(&self, step: u64, time: f32) -> f32 {
-        match self.index_at(step) {
-            None => 0.0,
-            Some(i) if i + 1 == self.steps.len() && step > self.steps[i] => {
-                self.length()
-                    + self.preferred_speed.unwrap_or(0.0) * (time - self.end_time).max(0.0)
-            }
-            Some(i) => self.arc[i],
+    /// Time (s) between samples `i` and `i + 1` at which the arc length is `s`.
+    fn interpolate(&self, i: usize, s: f32) -> f32 {
+        let (a0, a1) = (self.arc[i], self.arc[i + 1]);
+        let (t0, t1) = (self.times[i], self.times[i + 1]);
+        if a1 > a0 {
+            t0 + (s - a0) / (a1 - a0) * (t1 - t0)
+        } else {
+            t0
         }
     }
 
-    /// Projection of `p` on segments `lo..hi` (clamped): `(segment, arc length)`.
-    fn project(&self, p: Point2<f32>, lo: usize, hi: usize) -> (usize, f32) {
+    /// Virtual time (s) of progress `s > L` after the walk ended.
+    fn beyond_end(&self, s: f32, v: f32) -> f32 {
+        self.end_time() + (s - self.length()).max(0.0) / v
+    }
+
+    /// First time the undisturbed walk had progress `s`.
+    fn first_time(&self, s: f32, v: f32) -> f32 {
+        let i = self.arc.partition_point(|&a| a < s);
+        if i == 0 {
+            self.times[0]
+        } else if i == self.arc.len() {
+            self.beyond_end(s, v)
+        } else {
+            self.interpolate(i - 1, s)
+        }
+    }
+
+    /// Last time the undisturbed walk had progress `s`.
+    fn last_time(&self, s: f32, v: f32) -> f32 {
+        let j = self.arc.partition_point(|&a| a <= s);
+        if j == 0 {
+            self.times[0]
+        } else if j == self.arc.len() {
+            self.beyond_end(s, v)
+        } else {
+            self.interpolate(j - 1, s)
+        }
+    }
+
+    /// Delay (s) of being at progress `s` at time `t`.
+    fn delay(&self, s: f32, t: f32, v: f32) -> f32 {
+        let last = self.last_time(s, v);
+        if t > last {
+            return t - last;
+        }
+        let first = self.first_time(s, v);
+        if t < first { t - first } else { 0.0 }
+    }
+
+    /// Projection of `p` on the segments whose start lies within
+    /// `[from - back, from + ahead]` of arc length, from segment `cursor`
+    /// on: `(segment, arc length)`.
+    fn project(
+        &self,
+        p: Point2<f32>,
+        cursor: usize,
+        from: f32,
+        back: f32,
+        ahead: f32,
+    ) -> (usize, f32) {
         let n_seg = self.points.len().saturating_sub(1);
         if n_seg == 0 {
             return (0, 0.0);
         }
-        let hi = hi.min(n_seg - 1);
-        let lo = lo.min(hi);
-        let mut best = (lo, self.arc[lo], f32::INFINITY);
-        for i in lo..=hi {
+        let lo = self
+            .points_arc
+            .partition_point(|&a| a < from - back)
+            .max(cursor)
+            .min(n_seg - 1);
+        let mut best = (lo, self.points_arc[lo], f32::INFINITY);
+        for i in lo..n_seg {
+            if i > lo && self.points_arc[i] > from + ahead {
+                break;
+            }
             let (a, b) = (self.points[i], self.points[i + 1]);
             let ab = b - a;
             let len2 = ab.norm_squared();
@@ -180,25 +275,21 @@ impl Reference {
             };
             let d = (p - (a + ab * t)).norm_squared();
             if d < best.2 {
-                best = (i, self.arc[i] + t * len2.sqrt(), d);
+                // The arc at the ends is the sample's own, without rounding.
+                let s = if t >= 1.0 {
+                    self.points_arc[i + 1]
+                } else {
+                    self.points_arc[i] + t * (self.points_arc[i + 1] - self.points_arc[i])
+                };
+                best = (i, s, d);
             }
         }
         (best.0, best.1)
     }
 }
 
-/// Robot-run state of one pedestrian.
-struct Tracker {
-    first_sr: f32,
-    first_sc: f32,
-    walked: f32,
-    cursor: usize,
-    s_r: f32,
-    last: Point2<f32>,
-}
-
 impl DisturbanceSeries {
-    /// Compute the cumulative disturbance for every record of `robot`;
+    /// Compute the cumulative delay for every record of `robot`;
     /// `dt` is the control period (s).
     pub fn compute(
         robot: &[StepRecord],
@@ -218,64 +309,51 @@ impl DisturbanceSeries {
                 }
             }
         }
-        let window = ((config.projection_window_s / dt).ceil() as usize).max(1);
+        // The search window is route length, not samples (a pedestrian
+        // standing still adds samples but no route); `dt` is kept for callers.
+        let _ = dt;
+        let window = config.projection_window_s * PROJECTION_SPEED;
         let ids: Vec<u32> = references.keys().copied().collect();
-        let mut extra_path = Vec::with_capacity(ids.len());
-        let mut extra_time = Vec::with_capacity(ids.len());
+        let mut delay = Vec::with_capacity(ids.len());
+        let mut present = Vec::with_capacity(ids.len());
         for id in &ids {
             let reference = &references[id];
-            let mut tracker: Option<Tracker> = None;
-            let (mut path_series, mut time_series) = (
-                Vec::with_capacity(robot.len()),
-                Vec::with_capacity(robot.len()),
-            );
-            let (mut path_now, mut time_now) = (0.0f32, 0.0f32);
+            // `(segment cursor, progress)` once the pedestrian has appeared.
+            let mut cursor: Option<(usize, f32)> = None;
+            let mut series = Vec::with_capacity(robot.len());
+            let mut here = Vec::with_capacity(robot.len());
+            let mut now = 0.0f32;
             for r in robot {
-                if let Some(ped) = r.pedestrians.iter().find(|p| p.id == *id) {
+                let ped = r.pedestrians.iter().find(|p| p.id == *id);
+                here.push(ped.is_some());
+                if let Some(ped) = ped {
                     let x = ped.position();
-                    let s_c = reference.progress_at(r.step, r.time);
-                    let t = match tracker.as_mut() {
+                    let (c, s) = match cursor {
                         None => {
-                            let centre = reference.index_at(r.step).unwrap_or(0);
-                            let (cursor, s_r) = reference.project(
-                                x,
-                                centre.saturating_sub(window),
-                                centre + window,
-                            );
-                            tracker.insert(Tracker {
-                                first_sr: s_r,
-                                first_sc: s_c,
-                                walked: 0.0,
-                                cursor,
-                                s_r,
-                                last: x,
-                            })
+                            let centre =
+                                reference.index_at(r.step).map_or(0.0, |i| reference.arc[i]);
+                            reference.project(x, 0, centre, window, window)
                         }
-                        Some(t) => {
-                            t.walked += (x - t.last).norm();
-                            t.last = x;
-                            let (cursor, s) = reference.project(x, t.cursor, t.cursor + window);
-                            t.cursor = cursor;
-                            t.s_r = t.s_r.max(s);
-                            t
+                        Some((c, s0)) => {
+                            let (c, s) = reference.project(x, c, s0, 0.0, window);
+                            (c, s.max(s0))
                         }
                     };
-                    let progress = t.s_r - t.first_sr;
-                    path_now = t.walked - progress;
+                    cursor = Some((c, s));
                     if let Some(v) = reference.preferred_speed {
-                        time_now = ((s_c - t.first_sc) - progress) / v;
+                        now = reference.delay(s, r.time, v);
                     }
                 }
-                path_series.push(path_now);
-                time_series.push(time_now);
+                series.push(now);
             }
-            extra_path.push(path_series);
-            extra_time.push(reference.preferred_speed.map(|_| time_series));
+            delay.push(reference.preferred_speed.map(|_| series));
+            present.push(here);
         }
         Ok(Self {
             ids,
-            extra_path,
-            extra_time,
+            delay,
+            present,
+            delayed_threshold_s: config.delayed_threshold_s,
         })
     }
 
@@ -298,17 +376,28 @@ impl DisturbanceSeries {
             .enumerate()
             .map(|(p, &id)| PedestrianDisturbance {
                 id,
-                extra_path: delta(&self.extra_path[p]),
-                extra_time: self.extra_time[p].as_deref().map(delta),
+                present: self.present[p][records.clone()].iter().any(|&b| b),
+                extra_time: self.delay[p].as_deref().map(delta),
             })
             .collect()
     }
 
-    /// Sum over pedestrians of `(extra path m, extra time s)` over `records`.
-    pub fn total_over(&self, records: Range<usize>) -> (f32, f32) {
-        self.over(records).iter().fold((0.0, 0.0), |(p, t), d| {
-            (p + d.extra_path, t + d.extra_time.unwrap_or(0.0))
-        })
+    /// Extra time summed over pedestrians and the delayed share over `records`.
+    pub fn total_over(&self, records: Range<usize>) -> DisturbanceTotals {
+        let per = self.over(records);
+        let counted: Vec<f32> = per
+            .iter()
+            .filter(|d| d.present)
+            .filter_map(|d| d.extra_time)
+            .collect();
+        let delayed = counted
+            .iter()
+            .filter(|&&t| t > self.delayed_threshold_s)
+            .count();
+        DisturbanceTotals {
+            extra_time: per.iter().filter_map(|d| d.extra_time).sum(),
+            delayed_share: (!counted.is_empty()).then(|| delayed as f32 / counted.len() as f32),
+        }
     }
 }
 
@@ -328,25 +417,34 @@ fn build_references(
     samples
         .into_iter()
         .map(|(id, s)| {
-            let points: Vec<Point2<f32>> = s.iter().map(|x| x.2).collect();
-            let mut arc = Vec::with_capacity(points.len());
+            let mut arc = Vec::with_capacity(s.len());
+            let mut points = Vec::new();
+            let mut points_arc = Vec::new();
             let mut acc = 0.0;
-            for (i, p) in points.iter().enumerate() {
-                if i > 0 {
-                    acc += (p - points[i - 1]).norm();
-                }
+            for (i, x) in s.iter().enumerate() {
+                let step = if i > 0 {
+                    (x.2 - s[i - 1].2).norm()
+                } else {
+                    0.0
+                };
+                acc += step;
                 arc.push(acc);
+                if i == 0 || step > 0.0 {
+                    points.push(x.2);
+                    points_arc.push(acc);
+                }
             }
-            let (start_time, end_time) = (s[0].1, s[s.len() - 1].1);
-            let duration = end_time - start_time;
+            let times: Vec<f32> = s.iter().map(|x| x.1).collect();
+            let duration = times[times.len() - 1] - times[0];
             let preferred_speed = (duration > 0.0)
                 .then(|| acc / duration)
                 .filter(|v| *v >= config.min_preferred_speed && *v > 0.0);
             let reference = Reference {
                 steps: s.iter().map(|x| x.0).collect(),
-                points,
+                times,
                 arc,
-                end_time,
+                points,
+                points_arc,
                 preferred_speed,
             };
             (id, reference)
@@ -388,52 +486,46 @@ mod tests {
             .enumerate()
             .map(|(k, &(x, y))| {
                 let mut r = rec(k as u64, 0, false);
+                r.time = (k + 1) as f32;
                 r.pedestrians = vec![ped(1, x, y)];
                 r
             })
             .collect()
     }
 
+    fn series(robot: &[StepRecord], cf: &[PedestrianFrame], dt: f32) -> DisturbanceSeries {
+        DisturbanceSeries::compute(robot, cf, dt, &DisturbanceConfig::default()).unwrap()
+    }
+
     #[test]
-    fn waiting_two_steps_costs_two_seconds_and_no_path() {
+    fn waiting_two_steps_costs_two_seconds() {
         // The pedestrian waits at x = 3 for steps 3, 4, 5, then walks on: x = k - 2.
         let pos: Vec<(f32, f32)> = (0..=10)
             .map(|k| ((k.min(3).max(k - 2)) as f32, 0.0))
             .collect();
         assert_eq!(pos[5].0, 3.0);
         assert_eq!(pos[10].0, 8.0);
-        let s = DisturbanceSeries::compute(
-            &robot_run(&pos),
-            &straight_walk(),
-            1.0,
-            &DisturbanceConfig::default(),
-        )
-        .unwrap();
+        let s = series(&robot_run(&pos), &straight_walk(), 1.0);
         let all = s.over(0..11);
         assert_eq!(all.len(), 1);
+        assert!(all[0].present);
         assert_relative_eq!(all[0].extra_time.unwrap(), 2.0, epsilon = 1e-5);
-        assert_relative_eq!(all[0].extra_path, 0.0, epsilon = 1e-5);
-        // Split into laps of records 0..5 and 5..11: 1 s of delay in each.
-        assert_relative_eq!(s.total_over(0..5).1, 1.0, epsilon = 1e-5);
-        assert_relative_eq!(s.total_over(5..11).1, 1.0, epsilon = 1e-5);
+        // Split into laps of records 0..5 and 5..11: 1 s of delay in each,
+        // neither above the 1 s threshold.
+        assert_relative_eq!(s.total_over(0..5).extra_time, 1.0, epsilon = 1e-5);
+        assert_relative_eq!(s.total_over(5..11).extra_time, 1.0, epsilon = 1e-5);
+        assert_eq!(s.total_over(5..11).delayed_share, Some(0.0));
+        assert_eq!(s.total_over(0..11).delayed_share, Some(1.0));
     }
 
     #[test]
-    fn sidestep_costs_the_extra_path_and_no_time() {
-        // A 1 m sidestep at x = 4: two legs of sqrt(2) instead of 2 m.
+    fn sidestep_costs_no_time() {
+        // A 1 m sidestep at x = 4 projects back onto the route.
         let pos: Vec<(f32, f32)> = (0..=10)
             .map(|k| (k as f32, if k == 4 { 1.0 } else { 0.0 }))
             .collect();
-        let s = DisturbanceSeries::compute(
-            &robot_run(&pos),
-            &straight_walk(),
-            1.0,
-            &DisturbanceConfig::default(),
-        )
-        .unwrap();
-        let d = s.over(0..11)[0];
-        assert_relative_eq!(d.extra_path, 2.0 * 2f32.sqrt() - 2.0, epsilon = 1e-5);
-        assert_relative_eq!(d.extra_time.unwrap(), 0.0, epsilon = 1e-5);
+        let s = series(&robot_run(&pos), &straight_walk(), 1.0);
+        assert_relative_eq!(s.over(0..11)[0].extra_time.unwrap(), 0.0, epsilon = 1e-5);
     }
 
     #[test]
@@ -441,27 +533,61 @@ mod tests {
         // Robot run: the pedestrian waits 2 steps at the start, then walks to x = 10
         // and is still in the scene at steps 11 and 12, when the counterfactual one left.
         let pos: Vec<(f32, f32)> = (0..=12).map(|k| ((k - 2).max(0) as f32, 0.0)).collect();
-        let s = DisturbanceSeries::compute(
-            &robot_run(&pos),
-            &straight_walk(),
-            1.0,
-            &DisturbanceConfig::default(),
-        )
-        .unwrap();
+        let s = series(&robot_run(&pos), &straight_walk(), 1.0);
         assert_relative_eq!(s.over(0..13)[0].extra_time.unwrap(), 2.0, epsilon = 1e-5);
+    }
+
+    #[test]
+    fn a_scripted_stop_is_not_a_delay() {
+        // Counterfactual: walks to x = 3 (t = 4), stands there until t = 7, walks on.
+        let x = |k: i32| (k.min(3).max(k - 3)) as f32;
+        let cf: Vec<PedestrianFrame> = (0..=12)
+            .map(|k| PedestrianFrame {
+                step: k as u64,
+                time: (k + 1) as f32,
+                pedestrians: vec![ped(1, x(k), 0.0)],
+            })
+            .collect();
+        // Robot run: identical, so standing at x = 3 costs nothing.
+        let pos: Vec<(f32, f32)> = (0..=12).map(|k| (x(k), 0.0)).collect();
+        let s = series(&robot_run(&pos), &cf, 1.0);
+        for k in 1..=13 {
+            assert_relative_eq!(s.over(0..k)[0].extra_time.unwrap(), 0.0, epsilon = 1e-5);
+        }
+    }
+
+    /// Regression: with the window counted in samples, a stop longer than
+    /// the window froze the projection at the stop, and the delay then grew
+    /// with the time (hundreds of seconds per lap in env3).
+    #[test]
+    fn a_stop_longer_than_the_search_window_does_not_freeze_progress() {
+        // Walks 1 m/s to x = 3, stands 40 s (dt = 1 s), walks on to x = 13.
+        let x = |k: i32| (k.min(3).max(k - 40)) as f32;
+        let cf: Vec<PedestrianFrame> = (0..=53)
+            .map(|k| PedestrianFrame {
+                step: k as u64,
+                time: (k + 1) as f32,
+                pedestrians: vec![ped(1, x(k), 0.0)],
+            })
+            .collect();
+        let pos: Vec<(f32, f32)> = (0..=53).map(|k| (x(k), 0.0)).collect();
+        let s = series(&robot_run(&pos), &cf, 1.0);
+        assert_relative_eq!(s.over(0..54)[0].extra_time.unwrap(), 0.0, epsilon = 1e-4);
+        // Leaving the stop 3 s late is 3 s of delay, not more.
+        let late: Vec<(f32, f32)> = (0..=53)
+            .map(|k| (if k >= 43 { x(k - 3) } else { x(k) }, 0.0))
+            .collect();
+        let s = series(&robot_run(&late), &cf, 1.0);
+        assert_relative_eq!(s.over(0..54)[0].extra_time.unwrap(), 3.0, epsilon = 1e-4);
     }
 
     #[test]
     fn undisturbed_pedestrian_scores_zero_and_unknown_ids_are_errors() {
         let pos: Vec<(f32, f32)> = (0..=10).map(|k| (k as f32, 0.0)).collect();
-        let s = DisturbanceSeries::compute(
-            &robot_run(&pos),
-            &straight_walk(),
-            1.0,
-            &DisturbanceConfig::default(),
-        )
-        .unwrap();
-        assert_eq!(s.total_over(0..11), (0.0, 0.0));
+        let s = series(&robot_run(&pos), &straight_walk(), 1.0);
+        let t = s.total_over(0..11);
+        assert_relative_eq!(t.extra_time, 0.0, epsilon = 1e-6);
+        assert_eq!(t.delayed_share, Some(0.0));
         let mut robot = robot_run(&pos);
         robot[3].pedestrians.push(ped(9, 0.0, 0.0));
         let err = DisturbanceSeries::compute(
@@ -487,11 +613,100 @@ mod tests {
         for (k, r) in robot.iter_mut().enumerate() {
             r.pedestrians = vec![ped(2, 1.0 + 0.1 * k as f32, 1.0)];
         }
-        let s =
-            DisturbanceSeries::compute(&robot, &cf, 1.0, &DisturbanceConfig::default()).unwrap();
+        let s = series(&robot, &cf, 1.0);
         let d = s.over(0..5)[0];
         assert_eq!(d.extra_time, None);
-        // Shuffled 0.4 m with no progress along a zero-length reference.
-        assert_relative_eq!(d.extra_path, 0.4, epsilon = 1e-5);
+        assert_eq!(s.total_over(0..5).delayed_share, None);
+    }
+
+    /// Three pedestrians at 1.2 m/s (dt = 1/3 s, 30 s): 1 and 2 walk along a
+    /// corridor at y = 0, 2 one metre behind 1; 3 walks along y = 10.
+    /// `blocked(id)` gives the time (s) the robot run holds that pedestrian
+    /// still, and from when.
+    fn corridor(
+        blocked: impl Fn(u32) -> Option<(f32, f32)>,
+    ) -> (Vec<StepRecord>, Vec<PedestrianFrame>) {
+        const DT: f32 = 1.0 / 3.0;
+        const V: f32 = 1.2;
+        let start = |id: u32| match id {
+            1 => (1.0, 0.0),
+            2 => (0.0, 0.0),
+            _ => (0.0, 10.0),
+        };
+        let at = |id: u32, walked: f32| {
+            let (x, y) = start(id);
+            ped(id, x + V * walked, y)
+        };
+        let mut robot = Vec::new();
+        let mut cf = Vec::new();
+        for k in 0..90u64 {
+            let t = (k + 1) as f32 * DT;
+            cf.push(PedestrianFrame {
+                step: k,
+                time: t,
+                pedestrians: (1..=3).map(|id| at(id, t)).collect(),
+            });
+            let mut r = rec(k, 0, false);
+            r.time = t;
+            r.pedestrians = (1..=3)
+                .map(|id| {
+                    let walked = match blocked(id) {
+                        Some((from, hold)) if t > from => (t - hold).max(from),
+                        _ => t,
+                    };
+                    at(id, walked)
+                })
+                .collect();
+            robot.push(r);
+        }
+        (robot, cf)
+    }
+
+    #[test]
+    fn robot_parked_away_from_every_route_scores_zero() {
+        let (robot, cf) = corridor(|_| None);
+        let s = series(&robot, &cf, 1.0 / 3.0);
+        for d in s.over(0..90) {
+            assert!(d.present);
+            assert!(d.extra_time.unwrap().abs() < 1e-4, "{d:?}");
+        }
+        let t = s.total_over(0..90);
+        assert!(t.extra_time.abs() < 1e-3);
+        assert_eq!(t.delayed_share, Some(0.0));
+    }
+
+    #[test]
+    fn robot_blocking_the_corridor_for_ten_seconds_delays_those_behind_by_ten() {
+        // Pedestrian 1 meets the robot at t = 5 s and waits 10 s; pedestrian 2,
+        // a metre behind, queues behind it from t = 5 s as well.
+        let (robot, cf) = corridor(|id| (id != 3).then_some((5.0, 10.0)));
+        let s = series(&robot, &cf, 1.0 / 3.0);
+        let all = s.over(0..90);
+        assert_relative_eq!(all[0].extra_time.unwrap(), 10.0, epsilon = 1e-3);
+        assert_relative_eq!(all[1].extra_time.unwrap(), 10.0, epsilon = 1e-3);
+        assert!(all[2].extra_time.unwrap().abs() < 1e-4);
+        let t = s.total_over(0..90);
+        assert_relative_eq!(t.extra_time, 20.0, epsilon = 2e-3);
+        assert_relative_eq!(t.delayed_share.unwrap(), 2.0 / 3.0);
+        // Split at t = 10 s (record 29): 5 s of the wait in each part.
+        let first = s.over(0..30);
+        assert_relative_eq!(first[0].extra_time.unwrap(), 5.0, epsilon = 1e-3);
+        let second = s.over(30..90);
+        assert_relative_eq!(second[0].extra_time.unwrap(), 5.0, epsilon = 1e-3);
+    }
+
+    #[test]
+    fn bad_threshold_is_named() {
+        let c = DisturbanceConfig {
+            delayed_threshold_s: -1.0,
+            ..DisturbanceConfig::default()
+        };
+        assert!(matches!(
+            c.validate(),
+            Err(DisturbanceError::InvalidConfig {
+                field: "delayed_threshold_s",
+                ..
+            })
+        ));
     }
 }

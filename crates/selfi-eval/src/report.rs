@@ -4,8 +4,8 @@
 //!
 //! `laps.csv`: comma-separated, header line, `\n` line ends. Columns: `lap`
 //! then [`LapMetrics::COLUMNS`] in order: `IDV,NCO,UFS,CP,CO,Int,SPL,STL`
-//! (paper order), `min_ped_dist,jerk_linear,jerk_angular,ped_extra_path,
-//! ped_extra_time` (S10.2), `lap_time,path_length,shortest_length,completed`,
+//! (paper order), `min_ped_dist,jerk_linear,jerk_angular,ped_extra_time,
+//! ped_delayed_share` (S10.2), `lap_time,path_length,shortest_length,completed`,
 //! `driven_share`.
 //! Units as in [`crate::metrics`]. Numbers are printed in the shortest form
 //! that reads back to the same `f32`; a missing value is an empty field;
@@ -101,8 +101,8 @@ pub fn laps_csv(laps: &[LapMetrics]) -> String {
             o(lap.min_ped_dist),
             o(lap.jerk_linear),
             o(lap.jerk_angular),
-            o(lap.ped_extra_path),
             o(lap.ped_extra_time),
+            o(lap.ped_delayed_share),
             f(lap.lap_time),
             f(lap.path_length),
             f(lap.shortest_length),
@@ -162,8 +162,8 @@ pub(crate) mod tests {
             min_ped_dist: Some(0.8),
             jerk_linear: Some(0.25),
             jerk_angular: None,
-            ped_extra_path: None,
             ped_extra_time: None,
+            ped_delayed_share: None,
             lap_time: 120.0,
             path_length: 60.5,
             shortest_length: 55.0,
@@ -178,8 +178,8 @@ pub(crate) mod tests {
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(
             lines[0],
-            "lap,IDV,NCO,UFS,CP,CO,Int,SPL,STL,min_ped_dist,jerk_linear,jerk_angular,ped_extra_path,\
-             ped_extra_time,lap_time,path_length,shortest_length,completed,driven_share"
+            "lap,IDV,NCO,UFS,CP,CO,Int,SPL,STL,min_ped_dist,jerk_linear,jerk_angular,ped_extra_time,\
+             ped_delayed_share,lap_time,path_length,shortest_length,completed,driven_share"
         );
         assert_eq!(
             lines[1],

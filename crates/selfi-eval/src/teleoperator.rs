@@ -8,6 +8,15 @@
 //! follows the path with a pure-pursuit law that turns in place when the path
 //! bends sharply (the robot cannot reverse). It waits while a pedestrian
 //! stands in its way. A real robot replaces this with a human operator.
+//!
+//! The grid is built from the episode's world as placed (after the
+//! per-episode jitter of small objects, with the run's obstacle set), for the
+//! body radius plus a margin (`EpisodeConfig::teleop_clearance`). Every
+//! command it sends first passes a [`CommandGuard`]
+//! ([`crate::teleop_safety::StoppingCheck`] in the episode loop): when the
+//! pure-pursuit command is refused it tracks the path more tightly
+//! (`tight_lookahead`), then turns in place, then stops. So it never makes
+//! contact itself (SPEC S2.7).
 
 use nalgebra::{Point2, Vector2};
 use selfi_core::pose::wrap_angle;
@@ -17,6 +26,7 @@ use serde::{Deserialize, Serialize};
 use crate::occupancy_grid::OccupancyGrid;
 use crate::route_progress::RoutePolyline;
 use crate::shortest_path::plan_path;
+use crate::teleop_safety::CommandGuard;
 
 /// Parameters of the scripted teleoperator.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -38,6 +48,11 @@ pub struct TeleopConfig {
     pub pedestrian_wait_distance: f32,
     /// Give up driving after this long and re-plan (default: `40.0` s).
     pub max_duration: f32,
+    /// Look-ahead used when the guard refuses the pure-pursuit command
+    /// (default: `0.2` m).
+    pub tight_lookahead: f32,
+    /// Margin on the body radius of the guard's stop-in-time check (default: `0.03` m).
+    pub safety_margin: f32,
 }
 
 impl Default for TeleopConfig {
@@ -51,6 +66,8 @@ impl Default for TeleopConfig {
             handback_distance: 0.35,
             pedestrian_wait_distance: 0.9,
             max_duration: 40.0,
+            tight_lookahead: 0.2,
+            safety_margin: 0.03,
         }
     }
 }
@@ -66,6 +83,7 @@ impl TeleopConfig {
             ("teleop.heading_gain", self.heading_gain),
             ("teleop.handback_distance", self.handback_distance),
             ("teleop.max_duration", self.max_duration),
+            ("teleop.tight_lookahead", self.tight_lookahead),
         ];
         for (name, v) in positive {
             if !(v > 0.0 && v.is_finite()) {
@@ -76,6 +94,12 @@ impl TeleopConfig {
             return Err(format!(
                 "teleop.pedestrian_wait_distance: must be >= 0 m (got {})",
                 self.pedestrian_wait_distance
+            ));
+        }
+        if !(self.safety_margin.is_finite() && (0.0..=0.2).contains(&self.safety_margin)) {
+            return Err(format!(
+                "teleop.safety_margin: must be in [0, 0.2] m (got {})",
+                self.safety_margin
             ));
         }
         Ok(())
@@ -125,6 +149,11 @@ impl PathFollower {
     /// The command that follows the path from the ground-truth state; `None`
     /// once within `handback_distance` of the goal on the last segment.
     pub fn act(&mut self, gt: &GroundTruth) -> Option<Action> {
+        self.act_with_lookahead(gt, self.config.lookahead)
+    }
+
+    /// [`PathFollower::act`] with another pure-pursuit look-ahead (m).
+    pub fn act_with_lookahead(&mut self, gt: &GroundTruth, lookahead: f32) -> Option<Action> {
         let p: Point2<f32> = gt.robot_pose.translation.vector.into();
         if self.escape_first && (self.path[1] - p).norm() < 0.05 {
             self.escape_first = false;
@@ -139,7 +168,7 @@ impl PathFollower {
         if last && (self.goal() - p).norm() < self.config.handback_distance {
             return None;
         }
-        let target = self.lookahead_point(p);
+        let target = self.lookahead_point(p, lookahead);
         let heading = pose_theta(&gt.robot_pose);
         let d = target - p;
         let err = wrap_angle(d.y.atan2(d.x) - heading);
@@ -213,12 +242,12 @@ impl PathFollower {
 
     /// The point `lookahead` metres along the path past the robot's
     /// projection on the current segment.
-    fn lookahead_point(&self, p: Point2<f32>) -> Point2<f32> {
+    fn lookahead_point(&self, p: Point2<f32>, lookahead: f32) -> Point2<f32> {
         if self.path.len() < 2 {
             return self.goal();
         }
         let mut from = segment_projection(self.path[self.segment], self.path[self.segment + 1], p);
-        let mut left = self.config.lookahead;
+        let mut left = lookahead;
         for i in self.segment + 1..self.path.len() {
             let to = self.path[i];
             let len = (to - from).norm();
@@ -313,19 +342,39 @@ impl ScriptedTeleoperator {
 
     /// The teleoperator's command, or `None` when it hands control back
     /// (goal reached) or gives up (`max_duration`, the caller re-engages).
-    pub fn act(&mut self, gt: &GroundTruth) -> Option<Action> {
+    /// The command is one `guard` allows: the pure-pursuit command, else the
+    /// one with the tight look-ahead, else turning in place, else stop.
+    pub fn act(&mut self, gt: &GroundTruth, guard: &dyn CommandGuard) -> Option<Action> {
         if gt.time - self.engaged_at > self.config.max_duration {
             self.follower = None;
             return None;
         }
         let follower = self.follower.as_mut()?;
-        match follower.act(gt) {
-            Some(a) => Some(a),
-            None => {
-                self.follower = None;
-                None
-            }
+        let Some(nominal) = follower.act(gt) else {
+            self.follower = None;
+            return None;
+        };
+        if guard.allows(nominal) {
+            return Some(nominal);
         }
+        let tight = follower
+            .act_with_lookahead(gt, self.config.tight_lookahead)
+            .unwrap_or(Action::STOP);
+        if guard.allows(tight) {
+            return Some(tight);
+        }
+        let omega = if tight.omega.abs() >= 0.15 {
+            tight.omega
+        } else if nominal.omega.abs() >= 0.15 {
+            nominal.omega
+        } else {
+            0.0
+        };
+        let turn = Action::new(0.0, omega);
+        if omega != 0.0 && guard.allows(turn) {
+            return Some(turn);
+        }
+        Some(Action::STOP)
     }
 
     /// Whether the last hand-back reached the rejoin point (vs. a time-out).

@@ -18,7 +18,7 @@ use selfi_sim::simulator::Simulator;
 #[derive(Default)]
 struct Recorder {
     want: bool,
-    steps: Vec<(u64, GroundTruth, GroundTruth, Option<usize>)>,
+    steps: Vec<(u64, GroundTruth, GroundTruth, Option<usize>, bool)>,
 }
 
 impl EpisodeObserver for Recorder {
@@ -28,6 +28,7 @@ impl EpisodeObserver for Recorder {
             s.ground_truth_before.clone(),
             s.ground_truth.clone(),
             s.reconstruction.map(|d| d.ranges.len()),
+            s.flags.intervention.is_some(),
         ));
     }
 
@@ -89,8 +90,17 @@ fn reconstruction_on_request_changes_nothing_else() {
         assert_eq!((a.0, &a.1, &a.2), (b.0, &b.1, &b.2), "step {}", a.0);
     }
     // The state before step t is the state after step t - 1 (no carry in
-    // this short run).
+    // this short run), except after a trigger: the takeover's emergency stop
+    // puts the robot at rest (eased out of a touching contact by <= 1 cm).
     for w in with.steps.windows(2) {
+        if w[0].4 {
+            let moved = (w[1].1.robot_pose.translation.vector
+                - w[0].2.robot_pose.translation.vector)
+                .norm();
+            assert!(moved <= 0.0101, "step {}: moved {moved} m", w[1].0);
+            assert_eq!(w[1].1.applied_command, selfi_core::Action::STOP);
+            continue;
+        }
         assert_eq!(w[1].1, w[0].2, "step {}", w[1].0);
     }
     assert_eq!(with.steps[0].1.time, 0.0);

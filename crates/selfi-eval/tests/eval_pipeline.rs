@@ -141,11 +141,7 @@ fn autonomy_script_reads_the_run() {
     let parsed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let run = &parsed[0];
     let by_cause = run["interventions"].as_object().unwrap();
-    for trigger in [
-        InterventionTrigger::Collision,
-        InterventionTrigger::Stuck,
-        InterventionTrigger::OffRoute,
-    ] {
+    for trigger in InterventionTrigger::ALL {
         let logged = report
             .outcome
             .interventions
@@ -188,6 +184,8 @@ fn autonomy_script_reads_the_run() {
     let by_kind: u64 = kinds.values().map(|v| v.as_u64().unwrap()).sum();
     let co: u64 = report.scored.laps.iter().map(|l| u64::from(l.co)).sum();
     assert_eq!(by_kind, co, "contacts by kind {kinds:?}");
+    // Its teleoperated contacts: none (the teleoperator never touches anything).
+    assert_eq!(run["teleoperated_static_contacts"].as_u64(), Some(0));
     let known = ["wall", "glass", "furniture", "thin_legged", "small_object"];
     assert!(
         kinds.keys().all(|k| known.contains(&k.as_str())),

@@ -183,8 +183,9 @@ fn scoring_a_hand_built_run_end_to_end() {
         // The pillar surface is 0.7 m from the route.
         assert_eq!((m.nco, m.cp, m.co), (0.0, 0, 0));
         assert!(m.completed);
-        // The pedestrian stands in both runs: no disturbance.
-        assert_eq!((m.ped_extra_path, m.ped_extra_time), (Some(0.0), Some(0.0)));
+        // The pedestrian stands in both runs: no disturbance, and a standing
+        // pedestrian is not counted in the delayed share.
+        assert_eq!((m.ped_extra_time, m.ped_delayed_share), (Some(0.0), None));
     }
     assert_eq!((laps[0].int, laps[1].int), (0, 1));
 

@@ -1,5 +1,19 @@
-//! The critic `Qbar` (SPEC S5): `feature ‖ tau → 4 x (FC → BN → ReLU) → FC`
-//! (five FC layers, the last linear), and the twin critics of TD3.
+//! The critic `Qbar` (SPEC S5): `feature ‖ a_{t-1} ‖ tau → 4 x (FC → BN →
+//! ReLU) → FC` (five FC layers, the last linear), and the twin critics of TD3.
+//!
+//! **The previous action.** The paper concatenates the previous action with
+//! the image features "to allow the critic to handle any actuator delays":
+//! the simulator (like the robot) executes every command one control step
+//! late, so the contact that follows `tau_t` was often caused by `a_{t-1}`.
+//! [`CriticConfig::previous_action`] (default on) adds those two inputs.
+//!
+//! **Two batch-norm modes.** [`Critic::forward`] follows the device: batch
+//! statistics on the autodiff device (the critic's own step), running
+//! statistics on the plain one (targets). [`Critic::forward_running_stats`]
+//! always uses the running statistics, with gradients: the actor step takes
+//! it, because with batch statistics a shift of every action of the batch by
+//! the same amount is normalised away before it reaches `Qbar`, so `Qbar`
+//! could never ask for "slower everywhere".
 
 use burn::module::Module;
 use burn::nn::{BatchNorm, Linear, LinearConfig};
@@ -13,7 +27,7 @@ use crate::learn_error::LearnError;
 
 /// Configuration of a [`Critic`] (and of each half of a [`TwinCritic`]).
 ///
-/// Defaults: feature 512, [`ActorOutput::Sequence`] actions (16 inputs),
+/// Defaults: feature 512, the previous action (2 inputs), [`ActorOutput::Sequence`] actions (16 inputs),
 /// hidden `[256, 256, 128, 64]` (the paper gives no widths; chosen to step
 /// down from the 528-wide input), batch-norm momentum 0.1, epsilon 1e-5.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -23,6 +37,9 @@ pub struct CriticConfig {
     pub feature_dim: usize,
     /// The action input (`tau` of 16 or a single action of 2). Default sequence.
     pub action: ActorOutput,
+    /// Feed the previous executed action `a_{t-1}` (2 inputs, between the
+    /// feature and the action). Default `true` (the paper's critic).
+    pub previous_action: bool,
     /// Widths of the four hidden layers. Default `[256, 256, 128, 64]`.
     pub hidden: [usize; 4],
     /// Batch-norm momentum. Default 0.1.
@@ -36,6 +53,7 @@ impl Default for CriticConfig {
         Self {
             feature_dim: 512,
             action: ActorOutput::Sequence,
+            previous_action: true,
             hidden: [256, 256, 128, 64],
             batch_norm_momentum: 0.1,
             batch_norm_epsilon: 1e-5,
@@ -59,11 +77,23 @@ impl CriticConfig {
         self
     }
 
+    /// Sets whether the previous action is an input.
+    pub fn with_previous_action(mut self, previous_action: bool) -> Self {
+        self.previous_action = previous_action;
+        self
+    }
+
     batch_norm_setters!();
 
-    /// Input width: `feature_dim + 2 T`.
+    /// Width of the previous-action input: 2, or 0 when it is off.
+    pub fn previous_action_dim(&self) -> usize {
+        if self.previous_action { 2 } else { 0 }
+    }
+
+    /// Input width: `feature_dim + 2 + 2 T` (`feature_dim + 2 T` without the
+    /// previous action).
     pub fn input_dim(&self) -> usize {
-        self.feature_dim + self.action.dim()
+        self.feature_dim + self.previous_action_dim() + self.action.dim()
     }
 
     /// Number of parameters of one critic.
@@ -109,6 +139,7 @@ impl CriticConfig {
             bn3: bn(h3),
             fc4: LinearConfig::new(h3, 1).init(device),
             feature_dim: self.feature_dim,
+            prev_action_dim: self.previous_action_dim(),
             action_dim: self.action.dim(),
         }
     }
@@ -146,19 +177,30 @@ pub struct Critic {
     pub fc4: Linear,
     /// Feature dimension expected.
     pub feature_dim: usize,
+    /// Width of the previous-action input (2, or 0 when off).
+    pub prev_action_dim: usize,
     /// Flattened action width `2 T`.
     pub action_dim: usize,
 }
 
+/// Batch norm with the layer's running statistics, whatever the device
+/// (gradients still flow to the input).
+fn batch_norm_running(bn: &BatchNorm, x: Tensor<2>) -> Tensor<2> {
+    let device = x.device();
+    burn::tensor::module::batch_norm(
+        x,
+        bn.gamma.val(),
+        bn.beta.val(),
+        bn.running_mean.value().to_device(&device),
+        bn.running_var.value().to_device(&device),
+        bn.epsilon,
+    )
+}
+
 impl Critic {
-    /// `Qbar(feature, tau)`.
-    ///
-    /// # Shapes
-    ///
-    /// - `feature`: `[batch, feature_dim]`
-    /// - `actions`: `[batch, T, 2]` (as the actor outputs it)
-    /// - output: `[batch, 1]`
-    pub fn forward(&self, feature: Tensor<2>, actions: Tensor<3>) -> Tensor<2> {
+    /// The input row `feature ‖ a_{t-1} ‖ tau` (the previous action left out
+    /// when the critic was built without it).
+    fn input(&self, feature: Tensor<2>, prev_action: Tensor<2>, actions: Tensor<3>) -> Tensor<2> {
         let [batch, f] = feature.dims();
         debug_assert_eq!(f, self.feature_dim, "critic feature width");
         let [b, t, two] = actions.dims();
@@ -167,11 +209,53 @@ impl Critic {
             (batch, self.action_dim),
             "critic action shape"
         );
-        let x = Tensor::cat(vec![feature, actions.reshape([batch, self.action_dim])], 1);
+        let actions = actions.reshape([batch, self.action_dim]);
+        if self.prev_action_dim == 0 {
+            Tensor::cat(vec![feature, actions], 1)
+        } else {
+            debug_assert_eq!(prev_action.dims(), [batch, 2], "critic previous action");
+            Tensor::cat(vec![feature, prev_action, actions], 1)
+        }
+    }
+
+    /// `Qbar(feature, a_{t-1}, tau)`, batch norm as the device says (batch
+    /// statistics on the autodiff device, running ones on the plain device).
+    ///
+    /// # Shapes
+    ///
+    /// - `feature`: `[batch, feature_dim]`
+    /// - `prev_action`: `[batch, 2]` (ignored without the previous-action input)
+    /// - `actions`: `[batch, T, 2]` (as the actor outputs it)
+    /// - output: `[batch, 1]`
+    pub fn forward(
+        &self,
+        feature: Tensor<2>,
+        prev_action: Tensor<2>,
+        actions: Tensor<3>,
+    ) -> Tensor<2> {
+        let x = self.input(feature, prev_action, actions);
         let x = relu(self.bn0.forward(self.fc0.forward(x)));
         let x = relu(self.bn1.forward(self.fc1.forward(x)));
         let x = relu(self.bn2.forward(self.fc2.forward(x)));
         let x = relu(self.bn3.forward(self.fc3.forward(x)));
+        self.fc4.forward(x)
+    }
+
+    /// `Qbar(feature, a_{t-1}, tau)` with every batch norm on its running
+    /// statistics, on any device: each sample's value depends on that sample
+    /// alone, and gradients reach the inputs (the actor step, module docs).
+    /// Shapes as [`Critic::forward`].
+    pub fn forward_running_stats(
+        &self,
+        feature: Tensor<2>,
+        prev_action: Tensor<2>,
+        actions: Tensor<3>,
+    ) -> Tensor<2> {
+        let x = self.input(feature, prev_action, actions);
+        let x = relu(batch_norm_running(&self.bn0, self.fc0.forward(x)));
+        let x = relu(batch_norm_running(&self.bn1, self.fc1.forward(x)));
+        let x = relu(batch_norm_running(&self.bn2, self.fc2.forward(x)));
+        let x = relu(batch_norm_running(&self.bn3, self.fc3.forward(x)));
         self.fc4.forward(x)
     }
 }
@@ -190,12 +274,19 @@ impl TwinCritic {
     ///
     /// # Shapes
     ///
-    /// - `feature`: `[batch, feature_dim]`, `actions`: `[batch, T, 2]`
+    /// - `feature`: `[batch, feature_dim]`, `prev_action`: `[batch, 2]`,
+    ///   `actions`: `[batch, T, 2]`
     /// - output: two `[batch, 1]`
-    pub fn forward(&self, feature: Tensor<2>, actions: Tensor<3>) -> (Tensor<2>, Tensor<2>) {
+    pub fn forward(
+        &self,
+        feature: Tensor<2>,
+        prev_action: Tensor<2>,
+        actions: Tensor<3>,
+    ) -> (Tensor<2>, Tensor<2>) {
         (
-            self.q1.forward(feature.clone(), actions.clone()),
-            self.q2.forward(feature, actions),
+            self.q1
+                .forward(feature.clone(), prev_action.clone(), actions.clone()),
+            self.q2.forward(feature, prev_action, actions),
         )
     }
 
@@ -203,10 +294,11 @@ impl TwinCritic {
     ///
     /// # Shapes
     ///
-    /// - `feature`: `[batch, feature_dim]`, `actions`: `[batch, T, 2]`
+    /// - `feature`: `[batch, feature_dim]`, `prev_action`: `[batch, 2]`,
+    ///   `actions`: `[batch, T, 2]`
     /// - output: `[batch, 1]`
-    pub fn min(&self, feature: Tensor<2>, actions: Tensor<3>) -> Tensor<2> {
-        let (q1, q2) = self.forward(feature, actions);
+    pub fn min(&self, feature: Tensor<2>, prev_action: Tensor<2>, actions: Tensor<3>) -> Tensor<2> {
+        let (q1, q2) = self.forward(feature, prev_action, actions);
         q1.min_pair(q2)
     }
 }

@@ -43,9 +43,9 @@ fn shapes_of_every_network() {
         let actions = actor.forward(feature.clone(), prev.clone(), radius.clone());
         assert_eq!(actions.dims(), [3, t, 2]);
         let twin = preset.critic(output).init_twin(&device);
-        let (q1, q2) = twin.forward(feature.clone(), actions.clone());
+        let (q1, q2) = twin.forward(feature.clone(), prev.clone(), actions.clone());
         assert_eq!(q1.dims(), [3, 1]);
-        let min = to_vec(twin.min(feature.clone(), actions));
+        let min = to_vec(twin.min(feature.clone(), prev.clone(), actions));
         for ((m, a), b) in min.iter().zip(to_vec(q1)).zip(to_vec(q2)) {
             assert_eq!(*m, a.min(b));
         }

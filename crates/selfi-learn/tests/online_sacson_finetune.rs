@@ -122,3 +122,71 @@ fn the_pedestrian_term_needs_a_pednet_and_runs_with_one() {
     let pedestrian = stats.values[3].1;
     assert!(pedestrian.is_finite() && pedestrian < 0.0, "{pedestrian}");
 }
+
+#[test]
+fn the_matched_reading_steps_the_actor_every_second_update_on_selfis_batches() {
+    use selfi_learn::runtime::{BatchComposition, OnlineConfig, OnlineMethod};
+    let data = transitions(16, 2);
+    let batch: Vec<&Transition> = data.iter().collect();
+    let mut every_second = method(SacsonFinetuneConfig {
+        actor_step_every: 2,
+        ..config()
+    });
+    let start = weights(every_second.actor());
+    let first = every_second.update(&batch).unwrap();
+    assert_eq!(
+        weights(every_second.actor()),
+        start,
+        "update 1: no actor step"
+    );
+    assert!(first.values.iter().all(|(_, v)| v.is_nan()));
+    let second = every_second.update(&batch).unwrap();
+    assert_ne!(
+        weights(every_second.actor()),
+        start,
+        "update 2: an actor step"
+    );
+    assert!(second.values.iter().all(|(_, v)| v.is_finite()));
+    // Its one actor step is the paper reading's first (same batch, same start).
+    let mut paper = method(config());
+    paper.update(&batch).unwrap();
+    assert_eq!(weights(paper.actor()), weights(every_second.actor()));
+    assert_eq!(every_second.updates(), 2);
+
+    // The run config: SELFI's 38 + 38 and policy delay for the matched method.
+    let mut run = OnlineConfig {
+        method: OnlineMethod::SacsonFtMatched,
+        ..OnlineConfig::default()
+    };
+    assert_eq!(
+        run.batch(),
+        BatchComposition {
+            online: 38,
+            offline: 38
+        }
+    );
+    assert_eq!(run.sacson_ft_config().actor_step_every, 2);
+    assert_eq!(
+        "sacson-ft-matched".parse::<OnlineMethod>().unwrap(),
+        run.method
+    );
+    run.method = OnlineMethod::SacsonFt;
+    assert_eq!(
+        run.batch(),
+        BatchComposition {
+            online: 76,
+            offline: 0
+        }
+    );
+    assert_eq!(run.sacson_ft_config().actor_step_every, 1);
+    let bad = SacsonFinetuneConfig {
+        actor_step_every: 0,
+        ..config()
+    };
+    assert!(
+        bad.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("actor_step_every")
+    );
+}

@@ -156,6 +156,9 @@ fn the_target_is_the_min_of_the_twin_target_critics_at_the_smoothed_plan() {
     let device = cpu_device();
     let next: Vec<f32> = data.iter().flat_map(|t| t.next_features.clone()).collect();
     let next = Tensor::<2>::from_data(TensorData::new(next, [32, F]), &device);
+    // The critics' previous-action input at s' is the action executed at t.
+    let executed: Vec<f32> = data.iter().flat_map(|t| t.action()).collect();
+    let executed = Tensor::<2>::from_data(TensorData::new(executed, [32, 2]), &device);
     let (mut first_smaller, mut second_smaller) = (0, 0);
     // Fresh critics are offset from each other by their output biases, so
     // look at a few seeds to see both orders.
@@ -167,8 +170,10 @@ fn the_target_is_the_min_of_the_twin_target_critics_at_the_smoothed_plan() {
             &device,
         );
         let target = s.target_critic();
-        let q1 = target.q1.forward(next.clone(), plan.clone());
-        let q2 = target.q2.forward(next.clone(), plan);
+        let q1 = target
+            .q1
+            .forward(next.clone(), executed.clone(), plan.clone());
+        let q2 = target.q2.forward(next.clone(), executed.clone(), plan);
         let (q1, q2) = (
             q1.try_into_vec_as::<f32>().unwrap(),
             q2.try_into_vec_as::<f32>().unwrap(),

@@ -154,6 +154,25 @@ impl OnlineReward {
         events: Events,
         detections: &[PedestrianDetection],
     ) -> RewardTerms {
+        self.compute_with_distance(
+            local_goal,
+            action,
+            events,
+            nearest_pedestrian_distance(detections),
+        )
+    }
+
+    /// [`OnlineReward::compute`] with `d_h` already known (`None`: no
+    /// pedestrian detected): the one reward function of online rows (from
+    /// the detections) and of offline dataset rows (from their recorded
+    /// `d_h`, with the hindsight goal as `local_goal`).
+    pub fn compute_with_distance(
+        &self,
+        local_goal: &Pose2,
+        action: Action,
+        events: Events,
+        d_h: Option<f32>,
+    ) -> RewardTerms {
         let g = self.goal_direction(local_goal);
         // v_vec = [v, 0, omega]: the lateral component is zero.
         let progress = action.v * g[0] + 0.0 * g[1] + action.omega * g[2];
@@ -164,7 +183,7 @@ impl OnlineReward {
         } else {
             0.0
         };
-        let d_h = nearest_pedestrian_distance(detections);
+        let d_h = d_h.filter(|d| d.is_finite());
         let c_d = match d_h {
             Some(d) if d < self.config.intimate_distance => -self.config.intimate_penalty,
             _ => 0.0,

@@ -11,11 +11,16 @@
 //!
 //! Nothing ever interpenetrates (up to float rounding): a robot sub-step move
 //! that would overlap static geometry or a pedestrian stops at the time of
-//! impact, zeroes the velocity and fires the bumper; a pedestrian move that
-//! would overlap slides along the obstacle or is dropped, and if the robot's
-//! body was what blocked it the bumper fires too (a pedestrian bumped into the
-//! robot). `GroundTruth::contacts` lists each kind touched during the step
-//! once; `Observation::events.collision` is set when it is not empty;
+//! impact, zeroes the velocity and fires the bumper (`ContactKind::Static` or
+//! `ContactKind::Pedestrian`); a pedestrian move that would overlap slides
+//! along the obstacle (or the robot's body) or is dropped. A pedestrian's own
+//! move is never a contact: they stop at the robot's body rather than walk
+//! into it, so a robot that stands still is never touched, and a contact with
+//! a pedestrian is always the robot driving into them (SPEC S2.4: pedestrians
+//! react late, with bounded deceleration, and some notice the robot only
+//! within about 1 m; see [`crate::crowd::CrowdConfig`]).
+//! `GroundTruth::contacts` lists each kind touched during the step once;
+//! `Observation::events.collision` is set when it is not empty;
 //! `Observation::bumper` is whether a contact happened in the step's last
 //! sub-step (still pressing).
 //!
@@ -23,7 +28,8 @@
 //!
 //! Same scenario + same [`SimConfig`] + same seed + same commands give
 //! bitwise-identical ground truth and observations. Every random source has its
-//! own ChaCha8 stream of the episode seed: the crowd ([`crate::crowd::CROWD_RNG_STREAM`]),
+//! own ChaCha8 stream of the episode seed: the crowd ([`crate::crowd::CROWD_RNG_STREAM`]
+//! and [`crate::crowd::ATTENTION_RNG_STREAM`]),
 //! each sensor, and the world's small-object jitter; so, e.g., the crowd never
 //! depends on sensor noise, and with `robot_present = false` not on the robot.
 
@@ -63,8 +69,8 @@ const STATIC_CLEARANCE_PROBE: f32 = 0.25;
 /// the per-collider distance may differ in the last bits.
 const FREE_RADIUS_SKIN: f32 = 1e-3;
 
-/// ChaCha streams of the sensors' noise (the crowd uses [`crate::crowd::CROWD_RNG_STREAM`],
-/// the world's jitter stream 7).
+/// ChaCha streams of the sensors' noise (the crowd uses [`crate::crowd::CROWD_RNG_STREAM`]
+/// and [`crate::crowd::ATTENTION_RNG_STREAM`], the world's jitter stream 7).
 const DEPTH_RNG_STREAM: u64 = 201;
 const IMU_RNG_STREAM: u64 = 202;
 const ODOMETRY_RNG_STREAM: u64 = 203;
@@ -396,20 +402,13 @@ impl Simulator {
                 position: self.robot.position(),
                 velocity: self.robot.world_velocity(),
             };
-            let bumped_by_pedestrian =
-                self.crowd
-                    .substep(&self.world, SUBSTEP_DT, present.then_some(&agent));
+            self.crowd
+                .substep(&self.world, SUBSTEP_DT, present.then_some(&agent));
             let t2 = Instant::now();
-            let mut last = contact;
-            if bumped_by_pedestrian {
-                self.robot.stop();
-                last = last.or(Some(ContactKind::Pedestrian));
-                push_once(&mut out.contacts, ContactKind::Pedestrian);
-            }
             if let Some(c) = contact {
                 push_once(&mut out.contacts, c);
             }
-            out.bumper = last.is_some();
+            out.bumper = contact.is_some();
             uneven += usize::from(self.world.is_uneven(&self.robot.position()));
             speed += self.robot.velocity().v.abs();
             self.timings.robot += t1 - t0;

@@ -178,3 +178,114 @@ fn odometry_reboots_start_new_sessions() {
     }
     assert_eq!(last, 3);
 }
+
+/// Per step: every pedestrian's id, position and velocity bits and attention.
+fn crowd_bits(scenario: &Scenario, config: SimConfig, seed: u64, steps: usize) -> Vec<Vec<u64>> {
+    let mut sim = Simulator::new(scenario.clone(), config).unwrap();
+    sim.reset(seed).unwrap();
+    let mut driver = selfi_sim::sim_bench::RouteDriver::new(scenario);
+    (0..steps)
+        .map(|_| {
+            let a = driver.command(sim.truth());
+            sim.step(a).unwrap();
+            sim.crowd()
+                .pedestrians()
+                .iter()
+                .flat_map(|p| {
+                    let (q, v) = (p.position(), p.velocity());
+                    [
+                        u64::from(p.id()),
+                        u64::from(q.x.to_bits()),
+                        u64::from(q.y.to_bits()),
+                        u64::from(v.x.to_bits()),
+                        u64::from(v.y.to_bits()),
+                        u64::from(p.inattentive()) + 2 * u64::from(p.attends_to_robot()),
+                    ]
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Ids of the inattentive pedestrians seen during `steps` steps.
+fn inattentive_ids(scenario: &Scenario, config: SimConfig, seed: u64, steps: usize) -> Vec<u32> {
+    let mut sim = Simulator::new(scenario.clone(), config).unwrap();
+    sim.reset(seed).unwrap();
+    let mut ids = std::collections::BTreeSet::new();
+    for _ in 0..steps {
+        sim.step(Action::STOP).unwrap();
+        ids.extend(
+            sim.crowd()
+                .pedestrians()
+                .iter()
+                .filter(|p| p.inattentive())
+                .map(|p| p.id()),
+        );
+    }
+    ids.into_iter().collect()
+}
+
+#[test]
+fn same_seed_gives_the_same_crowd_bit_for_bit_with_inattentive_pedestrians() {
+    let scenario = common::crowded_hall();
+    let mut config = SimConfig::tiny().with_render(false);
+    config.crowd.inattentive_share = 0.5;
+    let a = crowd_bits(&scenario, config.clone(), 11, 240);
+    let b = crowd_bits(&scenario, config, 11, 240);
+    assert_eq!(first_difference_bits(&a, &b), None);
+    assert!(
+        a.last().is_some_and(|s| !s.is_empty()),
+        "pedestrians in the scene"
+    );
+}
+
+fn first_difference_bits(a: &[Vec<u64>], b: &[Vec<u64>]) -> Option<usize> {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).position(|(x, y)| x != y)
+}
+
+#[test]
+fn different_seeds_draw_different_inattentive_pedestrians() {
+    let scenario = common::crowded_hall();
+    let config = SimConfig::tiny().with_render(false);
+    let sets: Vec<Vec<u32>> = (0..3)
+        .map(|seed| inattentive_ids(&scenario, config.clone(), seed, 150))
+        .collect();
+    for s in &sets {
+        assert!(
+            !s.is_empty(),
+            "a default share of 0.3 draws somebody: {sets:?}"
+        );
+    }
+    assert_ne!(sets[0], sets[1], "{sets:?}");
+    assert_ne!(sets[1], sets[2], "{sets:?}");
+    // The same seed draws the same set.
+    assert_eq!(sets[0], inattentive_ids(&scenario, config, 0, 150));
+}
+
+#[test]
+fn the_inattentive_share_does_not_shift_the_other_crowd_draws() {
+    // Without the robot attention plays no part: the crowd must be the same
+    // whatever the share (speeds and colours come from their own stream).
+    let scenario = common::crowded_hall();
+    let absent = SimConfig::tiny()
+        .with_render(false)
+        .with_robot_present(false);
+    let mut all = absent.clone();
+    all.crowd.inattentive_share = 1.0;
+    let mut none = absent;
+    none.crowd.inattentive_share = 0.0;
+    let strip = |v: Vec<Vec<u64>>| -> Vec<Vec<u64>> {
+        // Drop the attention word, keep id, position and velocity.
+        v.into_iter()
+            .map(|s| {
+                s.chunks(6)
+                    .flat_map(|c| c[..5].to_vec())
+                    .collect::<Vec<u64>>()
+            })
+            .collect()
+    };
+    let a = strip(crowd_bits(&scenario, all, 4, 150));
+    let b = strip(crowd_bits(&scenario, none, 4, 150));
+    assert_eq!(first_difference_bits(&a, &b), None);
+}

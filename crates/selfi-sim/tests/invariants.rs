@@ -266,7 +266,11 @@ fn actuation_can_be_made_ideal() {
 
 #[test]
 fn pedestrian_yields_to_a_parked_robot_then_walks_around_it_and_back() {
-    let mut sim = Simulator::new(common::crossing_room(), SimConfig::tiny()).unwrap();
+    // An attentive pedestrian (an inattentive one notices the robot only 1 m
+    // from it: `tests/pedestrian_contacts.rs`).
+    let mut config = SimConfig::tiny();
+    config.crowd.inattentive_share = 0.0;
+    let mut sim = Simulator::new(common::crossing_room(), config).unwrap();
     sim.reset(0).unwrap();
     // The robot stays at the origin, on the pedestrian's route y = 0.
     let mut waited = false;
@@ -299,8 +303,10 @@ fn pedestrian_yields_to_a_parked_robot_then_walks_around_it_and_back() {
         slowest_while_blocked < 0.5,
         "slowed down to {slowest_while_blocked} m/s"
     );
+    // Pedestrians avoid the robot's body with their 0.05 m personal space
+    // (`robot_clearance` 0; it was 0.15 m and this bound 0.1 m).
     assert!(
-        min_distance >= ROBOT_BODY_RADIUS + PEDESTRIAN_RADIUS + 0.1,
+        min_distance >= ROBOT_BODY_RADIUS + PEDESTRIAN_RADIUS + 0.04,
         "closest {min_distance} m"
     );
     assert!(

@@ -37,7 +37,7 @@ pub enum TrajectoryLogError {
     },
     /// The header's version is not one this reader supports.
     #[error(
-        "trajectory log `{}` has version {found}; this build reads version {supported}",
+        "trajectory log `{}` has version {found}; this build reads versions 1 to {supported}",
         path.display()
     )]
     UnsupportedVersion {

@@ -6,13 +6,19 @@ use nalgebra::Point2;
 use selfi_core::constants::{CONTROL_DT, FOOTPRINT_RADIUS, PEDESTRIAN_RADIUS, ROBOT_BODY_RADIUS};
 use serde::{Deserialize, Serialize};
 
+use super::placed_object::PlacedObject;
 use super::record::{PoseRecord, RecordIssue};
 
 /// Value of the header's `format` field.
 pub const FORMAT_NAME: &str = "selfi-trajectory";
 
-/// Version of the format written by this crate; the only one it reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the format written by this crate. Version 2 added the
+/// header's `placed_objects`.
+pub const FORMAT_VERSION: u32 = 2;
+
+/// Oldest version this crate reads: a version-1 log has no
+/// `placed_objects`, and its world is rebuilt from the scenario and seed.
+pub const OLDEST_READABLE_VERSION: u32 = 1;
 
 /// What the records of a log are.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -69,6 +75,12 @@ pub struct TrajectoryHeader {
     pub start_pose: PoseRecord,
     /// Route nodes of the closed loop in the world frame (m) (default: empty).
     pub route: Vec<Point2<f32>>,
+    /// The scenario's small objects as placed in this run (after the
+    /// episode's jitter, only those of the run's obstacle set and `always`)
+    /// (default: `None`, not listed: the field is then left out of the
+    /// file; always `None` in version-1 logs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub placed_objects: Option<Vec<PlacedObject>>,
     /// Free-form tags: method, environment, phase, ... (default: empty).
     #[serde(default)]
     pub labels: BTreeMap<String, String>,
@@ -101,6 +113,7 @@ impl TrajectoryHeader {
             pedestrian_radius: PEDESTRIAN_RADIUS,
             start_pose: PoseRecord::default(),
             route: Vec::new(),
+            placed_objects: None,
             labels: BTreeMap::new(),
         }
     }
@@ -136,6 +149,12 @@ impl TrajectoryHeader {
         self
     }
 
+    /// Set the small objects as placed.
+    pub fn with_placed_objects(mut self, objects: Vec<PlacedObject>) -> Self {
+        self.placed_objects = Some(objects);
+        self
+    }
+
     /// Add a label.
     pub fn with_label(mut self, key: impl Into<String>, value: impl Into<String>) -> Self {
         self.labels.insert(key.into(), value.into());
@@ -160,11 +179,23 @@ impl TrajectoryHeader {
                 format!("expected \"{FORMAT_NAME}\", found \"{}\"", self.format),
             ));
         }
-        if self.version != FORMAT_VERSION {
+        if !(OLDEST_READABLE_VERSION..=FORMAT_VERSION).contains(&self.version) {
             return Err(RecordIssue::new(
                 "version",
-                format!("expected {FORMAT_VERSION}, found {}", self.version),
+                format!(
+                    "expected {OLDEST_READABLE_VERSION} to {FORMAT_VERSION}, found {}",
+                    self.version
+                ),
             ));
+        }
+        if self.version < 2 && self.placed_objects.is_some() {
+            return Err(RecordIssue::new(
+                "placed_objects",
+                "not part of format version 1",
+            ));
+        }
+        for (i, o) in self.placed_objects.iter().flatten().enumerate() {
+            o.validate(&format!("placed_objects[{i}]"))?;
         }
         if self.scenario.trim().is_empty() {
             return Err(RecordIssue::new("scenario", "must not be empty"));

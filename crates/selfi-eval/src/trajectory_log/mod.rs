@@ -1,4 +1,5 @@
-//! The per-step ground-truth trajectory log (`selfi-trajectory`, version 1).
+//! The per-step ground-truth trajectory log (`selfi-trajectory`, version 2;
+//! version 1 is still read).
 //!
 //! One run of the robot is one [JSON Lines](https://jsonlines.org) file,
 //! UTF-8, one JSON object per line, `\n` line ends. Line 1 is the
@@ -24,7 +25,7 @@
 //! | field | type | meaning |
 //! |---|---|---|
 //! | `format` | string | always `"selfi-trajectory"` |
-//! | `version` | integer | format version, `1` |
+//! | `version` | integer | format version, `2` (`1` is still read: it has no `placed_objects`) |
 //! | `kind` | `"robot"` \| `"counterfactual"` | what the records are |
 //! | `scenario` | string | scenario name (e.g. `"env1"`) |
 //! | `scenario_source` | string | full text of the scenario file, so `selfi score` can rebuild the world |
@@ -37,6 +38,7 @@
 //! | `pedestrian_radius` | number | pedestrian body radius (m), `0.25` |
 //! | `start_pose` | `{x, y, theta}` | robot pose at reset, before step 0 (m, rad) |
 //! | `route` | `[[x, y], ...]` | route nodes of the closed loop in the world frame (m) |
+//! | `placed_objects` | `[{label, kind, set, shape, height}]` | the scenario's small objects as placed in this run (after the episode's jitter; only the run's obstacle set and `always`), see [`PlacedObject`]; with `scenario_source` (walls, glass, furniture, mats) they are the whole static world |
 //! | `labels` | object of strings | free-form tags (method, environment, phase, ...); optional, default `{}` |
 //!
 //! Unknown header fields are an error (they would be silently lost). A
@@ -62,7 +64,7 @@
 //! | `contacts` | `{static, pedestrian}` | bools: contact with a static obstacle / a pedestrian at any sub-step |
 //! | `on_uneven_floor` | bool | robot centre on uneven floor (simulator's flag, for cross-checks) |
 //! | `teleoperated` | bool | the step was driven by the (scripted) teleoperator |
-//! | `intervention` | `null` \| `"collision"` \| `"stuck"` \| `"off_route"` | intervention triggered at this step (each trigger appears once) |
+//! | `intervention` | `null` \| `"pedestrian_contact"` \| `"stuck_in_contact"` \| `"stuck"` \| `"off_route"` \| `"collision"` | intervention triggered at this step (each trigger appears once; `collision` only under the `every_contact` rule) |
 //! | `terminated` | bool | episode terminated at this step (MDP terminal) |
 //! | `truncated` | bool | episode truncated at this step (time limit, intervention); never both |
 //! | `events` | `{collision, bumpy}` | events from the robot's own sensors (bumper, IMU) |
@@ -85,12 +87,16 @@
 
 pub mod error;
 pub mod header;
+pub mod placed_object;
 pub mod reader;
 pub mod record;
 pub mod writer;
 
 pub use error::TrajectoryLogError;
-pub use header::{FORMAT_NAME, FORMAT_VERSION, LogKind, ObstacleSet, TrajectoryHeader};
+pub use header::{
+    FORMAT_NAME, FORMAT_VERSION, LogKind, OLDEST_READABLE_VERSION, ObstacleSet, TrajectoryHeader,
+};
+pub use placed_object::{PlacedObject, PlacedObjectKind};
 pub use reader::{
     CounterfactualLog, RobotLog, TrajectoryLog, read_header, read_trajectory, read_trajectory_str,
 };

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use super::error::TrajectoryLogError;
-use super::header::{FORMAT_NAME, FORMAT_VERSION, TrajectoryHeader};
+use super::header::{FORMAT_NAME, FORMAT_VERSION, OLDEST_READABLE_VERSION, TrajectoryHeader};
 use super::record::{LogRecord, PedestrianFrame, StepRecord};
 
 /// A whole log in memory: header and records in file order.
@@ -125,7 +125,11 @@ fn parse_header(first: &str, path: &Path) -> Result<TrajectoryHeader, Trajectory
         });
     }
     let version = value.get("version");
-    if version.and_then(|v| v.as_u64()) != Some(u64::from(FORMAT_VERSION)) {
+    let readable = u64::from(OLDEST_READABLE_VERSION)..=u64::from(FORMAT_VERSION);
+    if !version
+        .and_then(|v| v.as_u64())
+        .is_some_and(|v| readable.contains(&v))
+    {
         let found = version.map_or_else(|| "missing".to_owned(), |v| v.to_string());
         return Err(TrajectoryLogError::UnsupportedVersion {
             path: owned(),
@@ -367,9 +371,9 @@ mod tests {
             "{err}"
         );
         let mut v = serde_json::to_value(header()).unwrap();
-        v["version"] = 2.into();
+        v["version"] = 3.into();
         let err = read_trajectory_str::<StepRecord>(&v.to_string(), "x").unwrap_err();
-        assert!(err.to_string().contains("version 2"), "{err}");
+        assert!(err.to_string().contains("version 3"), "{err}");
         let mut v = serde_json::to_value(header()).unwrap();
         v["colour"] = "red".into();
         let err = read_trajectory_str::<StepRecord>(&v.to_string(), "x").unwrap_err();
@@ -379,6 +383,66 @@ mod tests {
         );
         let err = read_trajectory_str::<StepRecord>("", "x").unwrap_err();
         assert!(matches!(err, TrajectoryLogError::MissingHeader { .. }));
+    }
+
+    #[test]
+    fn version_one_logs_are_still_read_without_placed_objects() {
+        let mut v = serde_json::to_value(header()).unwrap();
+        v["version"] = 1.into();
+        v.as_object_mut().unwrap().remove("placed_objects");
+        let text = format!("{v}\n{}\n", serde_json::to_string(&step(0, 0)).unwrap());
+        let log = read_trajectory_str::<StepRecord>(&text, "old.jsonl").unwrap();
+        assert_eq!(log.header.version, 1);
+        assert_eq!(log.header.placed_objects, None);
+        // A version-1 header that lists objects is refused.
+        let mut v1 = log.header.clone().with_placed_objects(vec![]);
+        v1.version = 1;
+        assert_eq!(v1.validate().unwrap_err().field, "placed_objects");
+    }
+
+    #[test]
+    fn placed_objects_round_trip_in_the_scenario_spelling() {
+        use crate::trajectory_log::{PlacedObject, PlacedObjectKind};
+        use selfi_sim::scenario::{ShapeSpec, SmallObjectSet};
+        let h = header().with_placed_objects(vec![
+            PlacedObject {
+                label: "small_objects[0]".into(),
+                kind: PlacedObjectKind::ThinLegged,
+                set: SmallObjectSet::Always,
+                shape: ShapeSpec::Circle {
+                    center: [1.0, 2.0],
+                    radius: 0.2,
+                },
+                height: 0.8,
+            },
+            PlacedObject {
+                label: "small_objects[4]".into(),
+                kind: PlacedObjectKind::SmallObject,
+                set: SmallObjectSet::Unseen,
+                shape: ShapeSpec::Box {
+                    center: [3.0, 1.0],
+                    size: [0.5, 0.25],
+                    angle: 0.5,
+                },
+                height: 0.25,
+            },
+        ]);
+        let v = serde_json::to_value(&h).unwrap();
+        assert_eq!(
+            v["placed_objects"][1],
+            serde_json::json!({"label": "small_objects[4]", "kind": "small_object", "set": "unseen",
+                "shape": {"type": "box", "center": [3.0, 1.0], "size": [0.5, 0.25], "angle": 0.5},
+                "height": 0.25})
+        );
+        let text = format!("{v}\n");
+        let log = read_trajectory_str::<StepRecord>(&text, "x").unwrap();
+        assert_eq!(log.header, h);
+        let mut bad = h.clone();
+        bad.placed_objects.as_mut().unwrap()[0].shape = ShapeSpec::Circle {
+            center: [1.0, 2.0],
+            radius: -1.0,
+        };
+        assert_eq!(bad.validate().unwrap_err().field, "placed_objects[0].shape");
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! ```text
 //! tau  = pi_theta(g_phi(s), a_{t-1}, r_r)                [B, 8, 2]
 //! J    = J_sacson(s, tau)           (PedNet frozen)      [B]
-//! Qbar = Qbar_1(g_phi(s), tau)      (optional)           [B]
+//! Qbar = Qbar_1(g_phi(s), a_{t-1}, tau)  (optional; running BN statistics)  [B]
 //! loss = -mean_B (J + w Qbar)
 //! ```
 //!
@@ -122,13 +122,18 @@ pub(crate) fn step_actor(
     optimizer.step(learning_rate, actor, grads)
 }
 
-/// The learned part of the hybrid objective: `w Qbar_1(s, tau)`.
+/// The learned part of the hybrid objective: `w Qbar_1(s, a_{t-1}, tau)`.
 #[derive(Debug, Clone, Copy)]
 pub struct CriticTerm<'a> {
-    /// `Qbar_1` (train mode, on the actor's device).
+    /// `Qbar_1` (on the actor's device).
     pub critic: &'a Critic,
     /// Its weight `w` (from the schedule).
     pub weight: f32,
+    /// Evaluate `Qbar_1` with its batch norms on the batch's own statistics
+    /// (`true`: the ablation of the old behaviour, under which a shift of
+    /// every action of the batch has zero gradient) instead of the running
+    /// statistics ([`Critic::forward_running_stats`], the default).
+    pub batch_statistics: bool,
 }
 
 /// What [`actor_objective`] computed.
@@ -175,7 +180,13 @@ pub fn actor_objective(
         .map_err(|e| LearnError::InvalidObservation(format!("J_sacson: {e}")))?;
     let (value, q) = match critic {
         Some(term) => {
-            let q = term.critic.forward(features, tau).reshape([b]);
+            let prev = batch.prev_action(device);
+            let q = if term.batch_statistics {
+                term.critic.forward(features, prev, tau)
+            } else {
+                term.critic.forward_running_stats(features, prev, tau)
+            };
+            let q = q.reshape([b]);
             (j.total.clone() + q.clone().mul_scalar(term.weight), Some(q))
         }
         None => (j.total.clone(), None),

@@ -134,6 +134,19 @@ pub trait Method: Send {
     /// A [`LearnError`] if a tensor cannot be read.
     fn save(&self, writer: &mut CheckpointWriter) -> Result<(), LearnError>;
 
+    /// The learned critic's value of the current policy's plan at each
+    /// transition's state, `Qbar_1(s, a_{t-1}, pi(s))`, with eval-mode
+    /// networks (running batch-norm statistics), for figures; `None` for a
+    /// method without a critic (the default).
+    ///
+    /// # Errors
+    ///
+    /// A [`LearnError`] naming what is wrong with the transitions.
+    fn critic_values(&self, transitions: &[&Transition]) -> Result<Option<Vec<f32>>, LearnError> {
+        let _ = transitions;
+        Ok(None)
+    }
+
     /// Restores what [`Method::save`] wrote, so that the next update is
     /// bit-for-bit the one an uninterrupted run would have done.
     ///

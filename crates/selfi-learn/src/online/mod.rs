@@ -18,7 +18,9 @@ pub mod transition;
 
 pub use actor_objective::{ActorObjective, CriticTerm, actor_objective};
 pub use method::{ACTOR_VERSION_COUNTER, ActorWeights, Method, UpdateStats};
-pub use offline_transitions::{OfflineTransitionConfig, offline_rows, offline_transitions};
+pub use offline_transitions::{
+    OfflineTransitionConfig, offline_reward, offline_rows, offline_transitions,
+};
 pub use online_batch::OnlineBatch;
 pub use replay_buffer::{DEFAULT_REPLAY_CAPACITY, ReplayBuffer};
 pub use replay_file::{ReplayFileHeader, read_transitions, write_transitions};

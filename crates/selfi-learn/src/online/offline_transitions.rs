@@ -2,23 +2,34 @@
 //! into [`Transition`]s with the same frozen encoder the robot runs, so the
 //! learner never touches an image.
 //!
+//! The offline half follows the pre-training rules, so that it teaches the
+//! critic the same task the actor was pre-trained on:
+//!
 //! **Which rows.** Row `t` of a trajectory ([`crate::pretrain::Segment`]) gives
 //! a transition when it has a full frame history (`t-6..t` in the segment),
-//! a successor `t+1` in the segment, and is not `truncated` (the dataset's
-//! "no bootstrap from the next row": an intervention follows or the episode
-//! ends, so row `t+1` is not `s_{t+1}`). Teleoperated rows are left out
-//! unless [`OfflineTransitionConfig::include_teleoperated`]: a robot carried
-//! back to the route is recorded as teleoperated, and that step is no
-//! consistent transition (`selfi_data::StepRecorder`). So every offline
-//! transition has `truncated = false`; `terminated` is the dataset's (always
-//! false: the task is continuing).
+//! a successor `t+1` in the segment, and an admissible goal (below).
+//! Teleoperated rows are left out unless
+//! [`OfflineTransitionConfig::include_teleoperated`]: a robot carried back to
+//! the route is recorded as teleoperated, and that step is no consistent
+//! transition (`selfi_data::StepRecorder`). **Truncated rows stay** (the last
+//! autonomous step before an intervention, e.g. a collision under the
+//! every-contact rule): row `t+1` is the observation right after the step,
+//! so it is `s_{t+1}`, and these are the rows that carry the collision
+//! penalty `-C_c`. They keep `truncated = true` (the TD target still
+//! bootstraps: truncation is not termination, SPEC S2.7);
+//! [`OfflineTransitionConfig::keep_truncated`] `= false` drops them as the
+//! earlier code did. `terminated` is the dataset's (always false: the task
+//! is continuing).
 //!
 //! **Goal.** A hindsight goal as in pre-training
-//! ([`crate::pretrain::HindsightSampler`]), but deterministic: the row
-//! `goal_offset` steps ahead, or the segment's last row if it ends earlier.
-//! The goal image of `s_t` and `s_{t+1}` is the same, so both features
-//! describe the same task; `J`'s goal pose is that row's odometry pose in the
-//! robot frame of `t`.
+//! ([`crate::pretrain::HindsightSampler`]), but deterministic: the first row
+//! from `goal_offset` to `max_goal_offset` steps ahead (cut to the segment's
+//! last row) whose odometry position is at least `min_goal_distance` from
+//! that of `t` (pre-training's floor: without it, a robot at rest gets a goal
+//! under it and learns to stay at rest); a row with no such goal gives no
+//! transition. The goal image of `s_t` and `s_{t+1}` is that row's frame,
+//! so both features describe the same task, and `J`'s goal pose is that
+//! row's odometry pose in the robot frame of `t`.
 //!
 //! **Plan.** The dataset records executed actions only, so `tau_t` is the
 //! recorded `a_t` repeated for all 8 steps: the collection driver's
@@ -29,12 +40,18 @@
 //! estimator saw, as online), not the offline reconstruction pre-training
 //! uses; tracks, robot past and previous action are the row's.
 //!
-//! **Reward**: the dataset's online reward `r = v . g_hat + C_s + C_d`, with
-//! `g_hat` from the recorded (estimated) local goal.
+//! **Reward**: the online reward `r = v . g_hat + C_s + C_d` of
+//! [`selfi_nav::OnlineReward::compute_with_distance`], the function the
+//! robot uses online, with `g_hat` from the **hindsight goal** (the goal the
+//! features and `J` describe) and the row's recorded bumper, bumpiness and
+//! `d_h`. [`OfflineTransitionConfig::recompute_reward`] `= false` keeps the
+//! reward recorded at collection (towards the route's goal node instead).
 
 use burn::module::Module;
 use burn::tensor::Device;
+use selfi_core::{Action, Events};
 use selfi_data::CLOUD_CAPACITY;
+use selfi_nav::OnlineReward;
 use serde::{Deserialize, Serialize};
 
 use crate::encoder::{Encoder, images_to_input};
@@ -47,12 +64,24 @@ use crate::pretrain::loaded_dataset::LoadedDataset;
 use crate::pretrain::policy_batch::{host_batch, objective_sample};
 
 /// How offline transitions are built.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OfflineTransitionConfig {
     /// Hindsight goal offset `k` (steps; default: `15` = 5 s at 3 Hz, the
     /// middle of pre-training's 6..=24), cut to the trajectory's last row.
     pub goal_offset: u32,
+    /// Largest offset searched for a goal far enough away (steps; default:
+    /// `24`, pre-training's `max_steps`).
+    pub max_goal_offset: u32,
+    /// The goal's odometry position must be at least this far from that of
+    /// `t` (m; default: `0.3`, pre-training's `min_goal_distance`; `0`
+    /// disables the floor).
+    pub min_goal_distance: f32,
+    /// Keep the truncated rows (default: `true`; see the module docs).
+    pub keep_truncated: bool,
+    /// Recompute the reward towards the hindsight goal with the robot's
+    /// reward function (default: `true`; `false` keeps the recorded reward).
+    pub recompute_reward: bool,
     /// Rows per encoder forward (default: `32`; each row runs `s_t` and `s_{t+1}`).
     pub encoder_batch: usize,
     /// Also turn teleoperated rows into transitions (default: `false`, see
@@ -64,6 +93,10 @@ impl Default for OfflineTransitionConfig {
     fn default() -> Self {
         Self {
             goal_offset: 15,
+            max_goal_offset: 24,
+            min_goal_distance: 0.3,
+            keep_truncated: true,
+            recompute_reward: true,
             encoder_batch: 32,
             include_teleoperated: false,
         }
@@ -82,6 +115,18 @@ impl OfflineTransitionConfig {
                 "offline.goal_offset is 0: must be at least 1 step".into(),
             ));
         }
+        if self.max_goal_offset < self.goal_offset {
+            return Err(LearnError::InvalidConfig(format!(
+                "offline.max_goal_offset is {}: must be at least offline.goal_offset ({})",
+                self.max_goal_offset, self.goal_offset
+            )));
+        }
+        if !(self.min_goal_distance.is_finite() && self.min_goal_distance >= 0.0) {
+            return Err(LearnError::InvalidConfig(format!(
+                "offline.min_goal_distance is {}: must be finite and >= 0 (m)",
+                self.min_goal_distance
+            )));
+        }
         if self.encoder_batch == 0 {
             return Err(LearnError::InvalidConfig(
                 "offline.encoder_batch is 0: must be at least 1".into(),
@@ -99,14 +144,25 @@ pub fn offline_rows(data: &LoadedDataset, config: &OfflineTransitionConfig) -> V
         for i in PAST_FRAMES..s.len.saturating_sub(1) {
             let row = s.first + i;
             let (c, r) = data.locate(row);
-            if c.truncated[r] != 0 || (c.teleoperated[r] != 0 && !config.include_teleoperated) {
+            if (c.truncated[r] != 0 && !config.keep_truncated)
+                || (c.teleoperated[r] != 0 && !config.include_teleoperated)
+            {
                 continue;
             }
             let left = s.len - 1 - i;
-            picks.push(HindsightPick {
-                row,
-                goal_row: row + left.min(config.goal_offset as usize),
+            let first = left.min(config.goal_offset as usize);
+            let last = left.min(config.max_goal_offset as usize);
+            let goal = (first..=last).find(|&k| {
+                k > 0
+                    && data.relative(row, row + k).translation.vector.norm()
+                        >= config.min_goal_distance
             });
+            if let Some(k) = goal {
+                picks.push(HindsightPick {
+                    row,
+                    goal_row: row + k,
+                });
+            }
         }
     }
     picks
@@ -125,9 +181,32 @@ pub fn live_objective_sample(data: &LoadedDataset, row: usize, goal_row: usize) 
     sample
 }
 
+/// The reward of row `row` towards the hindsight goal `goal_row`, with the
+/// robot's reward function (see the module docs).
+pub fn offline_reward(
+    data: &LoadedDataset,
+    reward: &OnlineReward,
+    row: usize,
+    goal_row: usize,
+) -> f32 {
+    let (c, r) = data.locate(row);
+    let goal = data.relative(row, goal_row);
+    let action = Action::new(c.action[2 * r], c.action[2 * r + 1]);
+    let events = Events {
+        collision: c.collision[r] != 0,
+        bumpy: c.bumpy[r] != 0,
+    };
+    let d_h = (c.d_h_valid[r] != 0).then_some(c.d_h[r]);
+    reward
+        .compute_with_distance(&goal, action, events, d_h)
+        .total
+}
+
 /// Every offline transition of `data` (see the module docs), features from
 /// `encoder` in eval mode on the plain version of `device`, in batches of
-/// `config.encoder_batch`. `progress(done, total)` is called after each batch.
+/// `config.encoder_batch`; rewards from `reward` (when
+/// `config.recompute_reward`). `progress(done, total)` is called after each
+/// batch.
 ///
 /// # Errors
 ///
@@ -137,6 +216,7 @@ pub fn offline_transitions(
     data: &LoadedDataset,
     encoder: &Encoder,
     config: &OfflineTransitionConfig,
+    reward: &OnlineReward,
     device: &Device,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<Transition>, LearnError> {
@@ -169,7 +249,11 @@ pub fn offline_transitions(
                 next_features: features[(b + i) * f..(b + i + 1) * f].to_vec(),
                 prev_action: [c.prev_action[2 * r], c.prev_action[2 * r + 1]],
                 plan: [action; selfi_core::constants::HORIZON],
-                reward: c.reward[r],
+                reward: if config.recompute_reward {
+                    offline_reward(data, reward, pick.row, pick.goal_row)
+                } else {
+                    c.reward[r]
+                },
                 terminated: c.terminated[r] != 0,
                 truncated: c.truncated[r] != 0,
                 intervention: c.teleoperated[r] != 0 || c.intervention[r] != 0,

@@ -45,6 +45,10 @@ pub struct SacsonFinetuneConfig {
     pub learning_rate: f64,
     /// Robot-radius input of the actor, `r_r` (default: `0.5` m).
     pub robot_radius: f32,
+    /// One actor step every this many updates (default: `1`, the paper's
+    /// reading; the `sacson-ft-matched` method sets SELFI's `policy_delay`,
+    /// 2). The other updates only count.
+    pub actor_step_every: u32,
     /// The objective (default: [`SacsonObjectiveConfig::default`]; use the one
     /// the SACSoN policy was trained with).
     pub objective: SacsonObjectiveConfig,
@@ -55,6 +59,7 @@ impl Default for SacsonFinetuneConfig {
         Self {
             learning_rate: 1e-4,
             robot_radius: FOOTPRINT_RADIUS,
+            actor_step_every: 1,
             objective: SacsonObjectiveConfig::default(),
         }
     }
@@ -72,6 +77,11 @@ impl SacsonFinetuneConfig {
             return Err(LearnError::InvalidConfig(format!(
                 "sacson_ft.learning_rate is {lr}: must be finite and > 0"
             )));
+        }
+        if self.actor_step_every == 0 {
+            return Err(LearnError::InvalidConfig(
+                "sacson_ft.actor_step_every is 0: must be at least 1".into(),
+            ));
         }
         let r = self.robot_radius;
         if !(r.is_finite() && r > 0.0) {
@@ -190,9 +200,16 @@ impl Method for SacsonFinetune {
     }
 
     /// Returns the [`SACSON_COLUMNS`]: `loss = -mean J` and the mean of each
-    /// weighted term of J, before the step.
+    /// weighted term of J, before the step (`NaN` on an update without an
+    /// actor step, see [`SacsonFinetuneConfig::actor_step_every`]).
     fn update(&mut self, batch: &[&Transition]) -> Result<UpdateStats, LearnError> {
         let batch = OnlineBatch::new(batch, self.policy_config.actor.feature_dim)?;
+        if !(self.updates + 1).is_multiple_of(u64::from(self.config.actor_step_every)) {
+            self.updates += 1;
+            return Ok(UpdateStats {
+                values: SACSON_COLUMNS.into_iter().map(|c| (c, f32::NAN)).collect(),
+            });
+        }
         // Maximise J_sacson(s, pi(s)) (the paper's Eqn. for J_sacson).
         let objective = actor_objective(
             &self.actor,

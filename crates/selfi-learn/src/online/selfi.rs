@@ -15,11 +15,26 @@
 //! ```text
 //! tau~ = clip(pi'(s', a_t) + clip(eps, -c, c), low, high)            target smoothing
 //! y    = r + gamma (1 - terminated) min_i Qbar'_i(s', tau~)           no J: see below
-//! L_Q  = sum_i mean_B (y - Qbar_i(s, tau_t))^2                        -> Adam on Qbar_1, Qbar_2
+//! L_Q  = sum_i mean_B (y - Qbar_i(s, a_{t-1}, tau_t))^2               -> Adam on Qbar_1, Qbar_2
+//! Qbar'_i <- (1 - rho) Qbar'_i + rho Qbar_i                           every update
 //! every policy_delay-th update:
-//!   L_pi = -mean_B [ J(s, pi(s)) + w Qbar_1(s, pi(s)) ]               -> Adam on pi
-//!   targets <- (1 - rho) targets + rho online                         soft updates
+//!   L_pi = -mean_B [ J(s, pi(s)) + w Qbar_1(s, a_{t-1}, pi(s)) ]      -> Adam on pi
+//!   pi' <- (1 - rho) pi' + rho pi                                     soft update
 //! ```
+//!
+//! **The critic sees the previous action** `a_{t-1}` (the paper: "to allow
+//! the critic to handle any actuator delays"); at `s'` that is `a_t`.
+//!
+//! **The actor step evaluates `Qbar_1` on its running batch-norm statistics**
+//! ([`crate::critic::Critic::forward_running_stats`]): with the batch's own
+//! statistics a shift of every action by the same amount is normalised away
+//! and `Qbar` could never ask for "slower everywhere".
+//!
+//! **Critic targets move on every critic update**, as in DDPG/SAC, rather
+//! than only with the actor as in TD3: online the critic has only ~2,000
+//! updates in 15 laps, and a target that moves half as often lags twice as
+//! long behind (the Polyak time constant is `1 / rho` target updates).
+//! `critic_target_every_update = false` restores TD3's schedule.
 //!
 //! **Why the critic target has no J.** The Bellman equation of the hybrid Q,
 //! `Q(s, tau) = r + gamma Q(s', pi(s'))`, gives the TD error (Eqn. for y,
@@ -45,7 +60,7 @@
 
 use std::fmt;
 
-use burn::module::Param;
+use burn::module::{Module, Param};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
 use rand_chacha::ChaCha8Rng;
@@ -220,6 +235,7 @@ impl Selfi {
             || CriticConfig::new(policy_config.actor.feature_dim, ActorOutput::Sequence),
             |p| p.critic(ActorOutput::Sequence),
         );
+        let critic_config = critic_config.with_previous_action(config.critic_previous_action);
         critic_config.validate()?;
         let target_actor = polyak_update(policy_config.actor.init(&plain), actor, 1.0);
         let critic = reseed(critic_config.init_twin(&device), config.seed);
@@ -363,7 +379,10 @@ impl Selfi {
             c.noise_clip,
         );
         // Clipped double Q: min_i Qbar'_i(s', tau~).
-        let (q1, q2) = self.target_critic.forward(next_features, smoothed.clone());
+        // The critic's previous-action input at s' is a_t.
+        let (q1, q2) =
+            self.target_critic
+                .forward(next_features, batch.next_prev_action(p), smoothed.clone());
         let q_next = q1.clone().min_pair(q2.clone());
         // y = r + gamma (1 - terminated) min_i Qbar'_i: the paper's Eqn. for y
         // with J(s, tau) ~ gamma J(s', tau'), so no J term (module docs).
@@ -403,7 +422,9 @@ impl Method for Selfi {
 
         // Critic step: minimise sum_i mean_B (y - Qbar_i(s, tau_t))^2 (the
         // paper's TD error delta~ squared), tau_t the executed plan.
-        let (q1, q2) = self.critic.forward(batch.features(&d), batch.plan(&d));
+        let (q1, q2) =
+            self.critic
+                .forward(batch.features(&d), batch.prev_action(&d), batch.plan(&d));
         let q_mean = mean(q1.clone());
         let critic_loss = (q1 - y.clone()).square().mean() + (q2 - y).square().mean();
         let critic_value = critic_loss.clone().into_scalar::<f32>();
@@ -424,6 +445,7 @@ impl Method for Selfi {
                 Some(CriticTerm {
                     critic: &self.critic.q1,
                     weight: w,
+                    batch_statistics: self.config.actor_step_batch_statistics,
                 }),
                 &self.objective,
                 self.pednet.as_ref(),
@@ -440,10 +462,17 @@ impl Method for Selfi {
                 self.config.actor_learning_rate,
                 objective.loss,
             );
-            // Soft target updates: target <- (1 - rho) target + rho online.
+            // Soft target update of the actor: target <- (1 - rho) target + rho online.
+            let rho = self.config.target_update_rate;
+            self.target_actor = polyak_update(self.target_actor.clone(), &self.actor, rho);
+            if !self.config.critic_target_every_update {
+                self.target_critic = polyak_update(self.target_critic.clone(), &self.critic, rho);
+            }
+        }
+        if self.config.critic_target_every_update {
+            // The critic targets follow every critic step (module docs).
             let rho = self.config.target_update_rate;
             self.target_critic = polyak_update(self.target_critic.clone(), &self.critic, rho);
-            self.target_actor = polyak_update(self.target_actor.clone(), &self.actor, rho);
         }
         self.updates += 1;
         let values = [
@@ -462,6 +491,24 @@ impl Method for Selfi {
 
     fn export_actor(&self) -> Result<ActorWeights, LearnError> {
         ActorWeights::from_actor(&self.actor, &self.policy_config, Self::NAME, self.updates)
+    }
+
+    fn critic_values(&self, transitions: &[&Transition]) -> Result<Option<Vec<f32>>, LearnError> {
+        let (actor, critic) = (self.actor.valid(), self.critic.q1.valid());
+        let p = &self.plain;
+        let mut values = Vec::with_capacity(transitions.len());
+        for chunk in transitions.chunks(256) {
+            let batch = OnlineBatch::new(chunk, self.feature_dim())?;
+            let features = batch.features(p);
+            let prev = batch.prev_action(p);
+            let plan = actor.forward(
+                features.clone(),
+                prev.clone(),
+                batch.robot_radius(self.config.robot_radius, p),
+            );
+            values.extend(host(critic.forward(features, prev, plan)));
+        }
+        Ok(Some(values))
     }
 
     fn save(&self, writer: &mut CheckpointWriter) -> Result<(), LearnError> {

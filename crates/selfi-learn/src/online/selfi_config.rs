@@ -137,6 +137,19 @@ pub struct SelfiConfig {
     /// a suitably initialized Qbar(s, a) (e.g., with small initial weights)";
     /// DDPG draws its output layer from `U(-3e-3, 3e-3)`, which this matches.
     pub critic_output_init_scale: f32,
+    /// Feed the previous executed action `a_{t-1}` to the critics (default:
+    /// `true`, the paper: "to allow the critic to handle any actuator
+    /// delays"; `false` is the ablation).
+    pub critic_previous_action: bool,
+    /// Evaluate `Qbar_1` in the actor step with batch norm on the batch's
+    /// own statistics (default: `false`: on the running statistics, so that
+    /// a shift of every action of the batch reaches `Qbar`; `true` is the
+    /// ablation of the earlier behaviour).
+    pub actor_step_batch_statistics: bool,
+    /// Polyak-update the critic targets on every critic update (default:
+    /// `true`); `false` updates them with the actor, every `policy_delay`-th
+    /// update (TD3's schedule; the ablation).
+    pub critic_target_every_update: bool,
     /// Seed of the critics' initial weights and of the smoothing noise of
     /// every update (default: `0`).
     pub seed: u64,
@@ -160,6 +173,9 @@ impl Default for SelfiConfig {
             offline_batch: 38,
             robot_radius: FOOTPRINT_RADIUS,
             critic_output_init_scale: 0.01,
+            critic_previous_action: true,
+            actor_step_batch_statistics: false,
+            critic_target_every_update: true,
             seed: 0,
             objective: SacsonObjectiveConfig::default(),
         }

@@ -179,7 +179,7 @@ impl Td3BcTrainer {
         let next_feature = self.target.encoder.forward(next_images);
         let next_action =
             self.target_actor
-                .forward(next_feature.clone(), next_prev, radius(&self.plain));
+                .forward(next_feature.clone(), next_prev.clone(), radius(&self.plain));
         let noise: Vec<f32> = (0..b)
             .flat_map(|_| [0usize, 1].map(|k| 0.5 * (high[k] - low[k])))
             .map(|half| {
@@ -189,7 +189,7 @@ impl Td3BcTrainer {
             .collect();
         let noise = Tensor::<3>::from_data(TensorData::new(noise, [b, 1, 2]), &self.plain);
         let next_action = clamp_action(next_action + noise, low, high, &self.plain);
-        let q_next = self.target.critic.min(next_feature, next_action);
+        let q_next = self.target.critic.min(next_feature, next_prev, next_action);
         let reward =
             Tensor::<2>::from_data(TensorData::new(batch.reward.clone(), [b, 1]), &self.plain);
         let not_done = Tensor::<2>::from_data(
@@ -212,7 +212,10 @@ impl Td3BcTrainer {
             &self.device,
         );
         let feature = self.online.encoder.forward(images.clone());
-        let (q1, q2) = self.online.critic.forward(feature, action.clone());
+        let (q1, q2) = self
+            .online
+            .critic
+            .forward(feature, prev.clone(), action.clone());
         let critic_loss = (q1 - y.clone()).square().mean() + (q2 - y).square().mean();
         let critic_value = critic_loss.clone().into_scalar::<f32>();
         let grads = GradientsParams::from_grads(critic_loss.backward(), &self.online);
@@ -225,8 +228,14 @@ impl Td3BcTrainer {
             let feature = self.online.encoder.forward(images).detach();
             let pi = self
                 .actor
-                .forward(feature.clone(), prev, radius(&self.device));
-            let q = self.online.critic.q1.forward(feature, pi.clone());
+                .forward(feature.clone(), prev.clone(), radius(&self.device));
+            // Running batch-norm statistics: with batch statistics a shift of
+            // every action of the batch would be normalised away (critic.rs).
+            let q = self
+                .online
+                .critic
+                .q1
+                .forward_running_stats(feature, prev, pi.clone());
             let lambda = o.alpha / q.clone().abs().mean().into_scalar::<f32>().max(1e-6);
             let q_mean = q.clone().mean();
             let bc = (pi - action).square().mean();

@@ -30,11 +30,13 @@ pub fn build_method(
             pednet,
             device,
         )?),
-        OnlineMethod::SacsonFt => Box::new(SacsonFinetune::from_policy_checkpoint(
-            config.sacson_ft.clone(),
-            init,
-            pednet,
-            device,
-        )?),
+        OnlineMethod::SacsonFt | OnlineMethod::SacsonFtMatched => {
+            Box::new(SacsonFinetune::from_policy_checkpoint(
+                config.sacson_ft_config(),
+                init,
+                pednet,
+                device,
+            )?)
+        }
     })
 }

@@ -11,6 +11,7 @@ pub mod method_factory;
 pub mod online_checkpoint;
 pub mod online_config;
 pub mod online_run;
+pub mod qbar_map;
 pub mod robot_role;
 pub mod runtime_error;
 pub mod training_figures;
@@ -33,6 +34,7 @@ pub use online_run::{
     OnlinePaths, OnlineProgress, OnlineReport, RunControl, evaluation_config, run_online_training,
     run_online_training_with,
 };
+pub use qbar_map::{QbarPoint, qbar_map_svg, qbar_points, write_qbar_map};
 pub use robot_role::{
     EpisodeAborted, RobotConfig, RobotController, RobotObserver, RobotRole, RobotSnapshot,
     RobotStats, VersionSwap, WeightSync,

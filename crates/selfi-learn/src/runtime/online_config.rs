@@ -7,6 +7,7 @@ use std::fmt;
 use std::num::NonZeroUsize;
 use std::str::FromStr;
 
+use selfi_eval::intervention::InterventionConfig;
 use selfi_eval::{EpisodeConfig, MetricsConfig, ShortestPathConfig};
 use selfi_nav::{MapRecorderConfig, NavigationStackConfig};
 use selfi_sim::scenario::ObstacleSet;
@@ -28,19 +29,31 @@ pub enum OnlineMethod {
     /// SELFI (SPEC S8): `Q = J + w Qbar`, TD3-style.
     #[default]
     Selfi,
-    /// SACSoN with fine-tuning (SPEC S9.6): maximise `J_sacson` on online data.
+    /// SACSoN with fine-tuning (SPEC S9.6), the paper's reading: maximise
+    /// `J_sacson` on online data, an actor step on every update
+    /// ([`OnlineConfig::sacson_ft_batch`], default 76 online transitions).
     SacsonFt,
+    /// SACSoN fine-tuning matched to SELFI: the same batches as SELFI
+    /// (`selfi.online_batch` + `selfi.offline_batch`, 38 + 38) and an actor
+    /// step on every `selfi.policy_delay`-th update, so the two methods
+    /// differ only in the critic term of the actor objective.
+    SacsonFtMatched,
 }
 
 impl OnlineMethod {
     /// Every method, in table order.
-    pub const ALL: [OnlineMethod; 2] = [OnlineMethod::Selfi, OnlineMethod::SacsonFt];
+    pub const ALL: [OnlineMethod; 3] = [
+        OnlineMethod::Selfi,
+        OnlineMethod::SacsonFt,
+        OnlineMethod::SacsonFtMatched,
+    ];
 
     /// Name on the command line, in checkpoints and tables.
     pub fn name(self) -> &'static str {
         match self {
             OnlineMethod::Selfi => "selfi",
             OnlineMethod::SacsonFt => "sacson-ft",
+            OnlineMethod::SacsonFtMatched => "sacson-ft-matched",
         }
     }
 }
@@ -60,7 +73,7 @@ impl FromStr for OnlineMethod {
             .find(|m| m.name() == s.trim())
             .ok_or_else(|| {
                 RuntimeError::Config(format!(
-                    "method: unknown online method `{s}` (expected selfi or sacson-ft)"
+                    "method: unknown online method `{s}` (expected selfi, sacson-ft or sacson-ft-matched)"
                 ))
             })
     }
@@ -91,6 +104,10 @@ pub struct FinalEvaluation {
     pub counterfactual: bool,
     /// Robot-time limit of the evaluation (default: `3600.0` s).
     pub max_time: f32,
+    /// Intervention rule and thresholds of the evaluation (default: none,
+    /// the training episode's `episode.intervention`); set it to score a run
+    /// trained under another rule by the same rule as every other run.
+    pub intervention: Option<InterventionConfig>,
 }
 
 impl Default for FinalEvaluation {
@@ -101,6 +118,7 @@ impl Default for FinalEvaluation {
             seed: None,
             counterfactual: true,
             max_time: 3600.0,
+            intervention: None,
         }
     }
 }
@@ -198,12 +216,23 @@ impl OnlineConfig {
     /// The batch composition of the configured method.
     pub fn batch(&self) -> BatchComposition {
         match self.method {
-            OnlineMethod::Selfi => BatchComposition {
+            OnlineMethod::Selfi | OnlineMethod::SacsonFtMatched => BatchComposition {
                 online: self.selfi.online_batch,
                 offline: self.selfi.offline_batch,
             },
             OnlineMethod::SacsonFt => self.sacson_ft_batch,
         }
+    }
+
+    /// The SACSoN fine-tuning config the method runs with: `sacson_ft` as
+    /// given for `sacson-ft`; for `sacson-ft-matched` with an actor step on
+    /// every `selfi.policy_delay`-th update.
+    pub fn sacson_ft_config(&self) -> SacsonFinetuneConfig {
+        let mut config = self.sacson_ft.clone();
+        if self.method == OnlineMethod::SacsonFtMatched {
+            config.actor_step_every = self.selfi.policy_delay;
+        }
+        config
     }
 
     /// Checks every part; the error names the field.
@@ -233,6 +262,10 @@ impl OnlineConfig {
         match self.method {
             OnlineMethod::Selfi => self.selfi.validate(),
             OnlineMethod::SacsonFt => self.sacson_ft.validate(),
+            OnlineMethod::SacsonFtMatched => self
+                .selfi
+                .validate()
+                .and_then(|()| self.sacson_ft_config().validate()),
         }
         .map_err(|e| RuntimeError::Config(e.to_string()))?;
         let b = self.batch();
@@ -240,7 +273,7 @@ impl OnlineConfig {
             return bad(format!(
                 "{}: a batch needs at least one transition",
                 match self.method {
-                    OnlineMethod::Selfi => "selfi.online_batch",
+                    OnlineMethod::Selfi | OnlineMethod::SacsonFtMatched => "selfi.online_batch",
                     OnlineMethod::SacsonFt => "sacson_ft_batch.online",
                 }
             ));
@@ -262,6 +295,10 @@ impl OnlineConfig {
                 "evaluation.max_time: must be > 0 s (got {})",
                 self.evaluation.max_time
             ));
+        }
+        if let Some(i) = &self.evaluation.intervention {
+            i.validate()
+                .map_err(|e| RuntimeError::Config(format!("evaluation.{e}")))?;
         }
         if !self.device.is_available() {
             return bad(format!(

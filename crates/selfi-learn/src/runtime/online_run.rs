@@ -52,13 +52,13 @@ use selfi_eval::{
     HarnessError, ScoredRun, StepRecord, TrajectoryWriter, atomic_write, run_episode,
     run_evaluation, score_run, start_episode,
 };
-use selfi_nav::SamplingPlannerConfig;
+use selfi_nav::{OnlineReward, SamplingPlannerConfig};
 use selfi_sim::scenario::Scenario;
 use serde::Serialize;
 
 use crate::backend::cpu_device;
 use crate::checkpoint::Checkpoint;
-use crate::online::{Method, ReplayBuffer, offline_transitions};
+use crate::online::{Method, ReplayBuffer, Transition, offline_transitions};
 use crate::policy::{Policy, PolicyConfig};
 use crate::policy_controller::PolicyController;
 use crate::pretrain::train_state::{first_difference, lookup};
@@ -73,6 +73,7 @@ use crate::runtime::online_checkpoint::{
     CHECKPOINT_FILE, RunInputs, read_run_checkpoint, write_run_checkpoint,
 };
 use crate::runtime::online_config::{OnlineConfig, OnlineMethod};
+use crate::runtime::qbar_map::write_qbar_map;
 use crate::runtime::robot_role::{
     EpisodeAborted, RobotController, RobotObserver, RobotRole, RobotSnapshot, RobotStats,
     VersionSwap, WeightSync,
@@ -292,10 +293,13 @@ fn load_inputs(
     let offline = match &paths.data {
         Some(dir) => {
             let data = LoadedDataset::load(dir).map_err(|e| input_error("--data", dir, e))?;
+            let reward = OnlineReward::new(config.robot.reward)
+                .map_err(|e| RuntimeError::Config(format!("robot.reward: {e}")))?;
             offline_transitions(
                 &data,
                 &policy.encoder,
                 &config.offline,
+                &reward,
                 &cpu,
                 &mut |done, total| progress(OnlineProgress::OfflineTransitions(done, total)),
             )
@@ -527,7 +531,7 @@ fn run_loaded(
             )
         }
     };
-    let (method, _buffer, learner_progress) = learner.into_parts();
+    let (method, buffer, learner_progress) = learner.into_parts();
 
     // 4. Training laps, update log, figures.
     progress(OnlineProgress::Scoring);
@@ -540,6 +544,8 @@ fn run_loaded(
         config.method.name(),
         &training.laps,
     )?;
+    let online: Vec<&Transition> = buffer.online().collect();
+    write_qbar_map(out, files::TRAJECTORY, &*method, &online)?;
 
     // 5. The final policy and its evaluation.
     let weights = method.export_actor()?;
@@ -625,6 +631,7 @@ pub fn evaluation_config(config: &OnlineConfig) -> EvalConfig {
         episode: EpisodeConfig {
             laps: e.laps,
             max_time: e.max_time,
+            intervention: e.intervention.unwrap_or(config.episode.intervention),
             ..config.episode
         },
         sim: config.sim.clone().with_obstacle_set(e.obstacle_set),

@@ -78,11 +78,14 @@ pub struct RobotConfig {
     /// Robot id in messages (default: `0`, the embedded simulator).
     pub robot_id: u32,
     /// Standard deviation of the Gaussian exploration noise on the executed
-    /// linear velocity (default: `0.05` m/s: TD3's `0.1 x` the largest
-    /// command, as the paper gives no value).
+    /// linear velocity (default: `0.1` m/s, twice the actuator's 0.05 m/s
+    /// dead zone and a fifth of the command range; the paper gives no value,
+    /// and TD3's `0.1 x` the largest command equals the dead zone, so most
+    /// of its draws are lost in the actuator's lag; docs/design-choices.md).
     pub exploration_std_v: f32,
     /// Standard deviation of the Gaussian exploration noise on the executed
-    /// angular velocity (default: `0.1` rad/s, `0.1 x omega_max`).
+    /// angular velocity (default: `0.3` rad/s, three times the 0.1 rad/s
+    /// dead zone, 15 % of the command range).
     pub exploration_std_omega: f32,
     /// Robot-radius input `r_r` of the actor (default: `0.5` m, [`FOOTPRINT_RADIUS`]).
     pub robot_radius: f32,
@@ -100,8 +103,8 @@ impl Default for RobotConfig {
     fn default() -> Self {
         Self {
             robot_id: 0,
-            exploration_std_v: 0.05,
-            exploration_std_omega: 0.1,
+            exploration_std_v: 0.1,
+            exploration_std_omega: 0.3,
             robot_radius: FOOTPRINT_RADIUS,
             stream_teleoperated: false,
             reward: OnlineRewardConfig::default(),

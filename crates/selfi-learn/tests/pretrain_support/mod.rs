@@ -51,6 +51,22 @@ fn frame(pose: &Isometry2<f32>, step: u32) -> Vec<u8> {
 /// Writes `episodes` episodes of `steps` rows into `dir`; episode 1 (if any)
 /// starts odometry session 1 at step `steps / 2`.
 pub fn write_dataset(dir: &Path, episodes: u32, steps: u32) {
+    write_dataset_with_collision(dir, episodes, steps, None);
+}
+
+/// Rows teleoperated after the collision of [`write_dataset_with_collision`].
+pub const TELEOP_ROWS: u32 = 3;
+
+/// As [`write_dataset`]; with `collision_at = Some(s)`, row `s` of episode 0
+/// has the bumper event, the collision penalty and an intervention
+/// (truncated, as under the every-contact rule) and the next
+/// [`TELEOP_ROWS`] rows are teleoperated.
+pub fn write_dataset_with_collision(
+    dir: &Path,
+    episodes: u32,
+    steps: u32,
+    collision_at: Option<u32>,
+) {
     let header = DatasetHeader::new("tiny", 3, H, serde_json::json!({"synthetic": true}));
     let mut writer = DatasetWriter::open(dir, header, 64).unwrap();
     let dt = selfi_core::constants::CONTROL_DT;
@@ -103,6 +119,10 @@ pub fn write_dataset(dir: &Path, episodes: u32, steps: u32) {
                 pose_xyt(&relative_pose(&pose, &history[history.len() - 8 + j]))
             });
             let last = s + 1 == steps;
+            let hit = e == 0 && collision_at == Some(s);
+            let teleoperated =
+                e == 0 && collision_at.is_some_and(|c| s > c && s <= c + TELEOP_ROWS);
+            let c_s = if hit { -0.3 } else { 0.0 };
             writer
                 .push(&DatasetStep {
                     episode: id,
@@ -122,19 +142,20 @@ pub fn write_dataset(dir: &Path, episodes: u32, steps: u32) {
                     robot_past,
                     reward: RewardTerms {
                         progress: v,
-                        c_s: 0.0,
+                        c_s,
                         c_d: 0.0,
-                        total: v,
+                        total: v + c_s,
                         d_h: None,
                     },
                     events: Events {
-                        collision: false,
+                        collision: hit,
                         bumpy: false,
                     },
                     terminated: false,
-                    truncated: last,
-                    teleoperated: false,
-                    intervention: None,
+                    truncated: last || hit,
+                    teleoperated,
+                    intervention: hit
+                        .then_some(selfi_eval::intervention::InterventionTrigger::Collision),
                     ground_truth: GroundTruthRow {
                         pose: pose_xyt(&pose),
                         velocity: [v, w],

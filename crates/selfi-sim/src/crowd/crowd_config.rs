@@ -1,4 +1,6 @@
-//! Parameters of the pedestrian model: ORCA, route following, yielding to the robot.
+//! Parameters of the pedestrian model: ORCA, route following, yielding to the
+//! robot, and how imperfectly they see it (reaction time, bounded
+//! acceleration, inattention).
 
 use serde::{Deserialize, Serialize};
 
@@ -12,6 +14,13 @@ use crate::sim_error::ConfigError;
 /// participants were instructed: slow down or stop when it blocks their way,
 /// go around it when it does not give way within `patience`, then return to
 /// their route.
+///
+/// They are not perfect avoiders (SPEC S2.4; the paper's robots did touch
+/// people): they see the robot as it was `reaction_time` ago, change their
+/// walking velocity by at most `max_acceleration`, treat the robot as its body
+/// (`robot_clearance` 0), and a seeded `inattentive_share` of them ignores the
+/// robot until it is within `notice_distance`. Their own moves never enter the
+/// robot's body, so only a moving robot can make contact.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CrowdConfig {
@@ -42,8 +51,32 @@ pub struct CrowdConfig {
     pub obstacle_range: f32,
     /// Extra ORCA radius each pedestrian keeps toward others (default: `0.05` m).
     pub personal_space: f32,
-    /// Extra ORCA radius of the robot as pedestrians see it (default: `0.15` m).
+    /// Extra ORCA radius of the robot as pedestrians see it, beyond its body
+    /// radius of 0.3 m (default: `0.0` m: they avoid the body, not the 0.5 m
+    /// footprint margin the robot keeps itself).
     pub robot_clearance: f32,
+    /// Reaction time toward the robot (default: `0.5` s): pedestrians plan
+    /// against the robot's position and velocity of this long ago (rounded to
+    /// whole physics sub-steps). `0` gives instant perception.
+    pub reaction_time: f32,
+    /// Largest change of a pedestrian's walking velocity, speeding up, slowing
+    /// down and turning alike (default: `2.0` m/s²; 1.4 m/s to a stop takes
+    /// 0.7 s and 0.49 m). Their hard contacts with bodies and walls still stop
+    /// them at once.
+    pub max_acceleration: f32,
+    /// Share of pedestrians, drawn per pedestrian from the seed, who are
+    /// inattentive (default: `0.3`): busy with a phone or a conversation, they
+    /// leave the robot out of their ORCA problem and yielding until they notice
+    /// it. Raising the share with the same seed only adds inattentive people.
+    pub inattentive_share: f32,
+    /// Surface distance between the bodies (centre distance minus 0.3 m and
+    /// 0.25 m) at which an inattentive pedestrian notices the robot, as they
+    /// perceive it (default: `1.0` m).
+    pub notice_distance: f32,
+    /// Surface distance beyond which a pedestrian who noticed the robot forgets
+    /// it and becomes inattentive again (default: `2.0` m; at least
+    /// `notice_distance`).
+    pub forget_distance: f32,
     /// Centre distance within which other agents are ORCA neighbours (default: `4.0` m).
     pub neighbour_distance: f32,
     /// Maximum ORCA neighbours per pedestrian, nearest first (default: `10`).
@@ -79,7 +112,12 @@ impl Default for CrowdConfig {
             obstacle_margin: 0.05,
             obstacle_range: 1.5,
             personal_space: 0.05,
-            robot_clearance: 0.15,
+            robot_clearance: 0.0,
+            reaction_time: 0.5,
+            max_acceleration: 2.0,
+            inattentive_share: 0.3,
+            notice_distance: 1.0,
+            forget_distance: 2.0,
             neighbour_distance: 4.0,
             max_neighbours: 10,
             waypoint_radius: 0.5,
@@ -126,6 +164,16 @@ impl CrowdConfig {
         range("obstacle_range", self.obstacle_range, 0.5, 20.0)?;
         range("personal_space", self.personal_space, 0.0, 1.0)?;
         range("robot_clearance", self.robot_clearance, 0.0, 2.0)?;
+        range("reaction_time", self.reaction_time, 0.0, 3.0)?;
+        range("max_acceleration", self.max_acceleration, 0.1, 100.0)?;
+        range("inattentive_share", self.inattentive_share, 0.0, 1.0)?;
+        range("notice_distance", self.notice_distance, 0.0, 10.0)?;
+        range(
+            "forget_distance",
+            self.forget_distance,
+            self.notice_distance,
+            20.0,
+        )?;
         range("neighbour_distance", self.neighbour_distance, 0.5, 50.0)?;
         if !(1..=100).contains(&self.max_neighbours) {
             return Err(ConfigError::new(
@@ -165,5 +213,76 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(c.validate().unwrap_err().field, "crowd.speed_max");
+    }
+
+    #[test]
+    fn validate_names_the_imperfect_avoidance_fields() {
+        let field = |c: CrowdConfig| c.validate().unwrap_err().field;
+        let base = CrowdConfig::default;
+        assert_eq!(
+            field(CrowdConfig {
+                reaction_time: -0.1,
+                ..base()
+            }),
+            "crowd.reaction_time"
+        );
+        assert_eq!(
+            field(CrowdConfig {
+                max_acceleration: 0.0,
+                ..base()
+            }),
+            "crowd.max_acceleration"
+        );
+        assert_eq!(
+            field(CrowdConfig {
+                inattentive_share: 1.5,
+                ..base()
+            }),
+            "crowd.inattentive_share"
+        );
+        assert_eq!(
+            field(CrowdConfig {
+                inattentive_share: f32::NAN,
+                ..base()
+            }),
+            "crowd.inattentive_share"
+        );
+        assert_eq!(
+            field(CrowdConfig {
+                notice_distance: -1.0,
+                ..base()
+            }),
+            "crowd.notice_distance"
+        );
+        // Forgetting closer than noticing is refused.
+        assert_eq!(
+            field(CrowdConfig {
+                notice_distance: 1.5,
+                forget_distance: 1.0,
+                ..base()
+            }),
+            "crowd.forget_distance"
+        );
+        CrowdConfig {
+            reaction_time: 0.0,
+            inattentive_share: 1.0,
+            notice_distance: 0.0,
+            forget_distance: 0.0,
+            ..base()
+        }
+        .validate()
+        .unwrap();
+    }
+
+    #[test]
+    fn toml_takes_the_new_fields_and_refuses_unknown_ones() {
+        let c: CrowdConfig =
+            toml::from_str("reaction_time = 0.3\ninattentive_share = 0.5\nnotice_distance = 0.8")
+                .unwrap();
+        assert_eq!(c.reaction_time, 0.3);
+        assert_eq!(c.inattentive_share, 0.5);
+        assert_eq!(c.notice_distance, 0.8);
+        assert_eq!(c.max_acceleration, CrowdConfig::default().max_acceleration);
+        assert!(toml::from_str::<CrowdConfig>("inattentive_fraction = 0.5").is_err());
     }
 }

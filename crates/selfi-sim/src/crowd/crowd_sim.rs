@@ -2,6 +2,7 @@
 //! pedestrians of a scenario.
 
 use std::borrow::Cow;
+use std::collections::VecDeque;
 
 use dodgy_2d::{Agent, AvoidanceOptions, Vec2};
 use nalgebra::{Point2, Vector2};
@@ -21,6 +22,11 @@ use crate::world::StaticWorld;
 /// ChaCha stream of the crowd's random draws (speeds, colours), so that they
 /// never depend on robot or sensor randomness.
 pub const CROWD_RNG_STREAM: u64 = 101;
+
+/// ChaCha stream of the crowd's attention draws (who is inattentive), apart
+/// from [`CROWD_RNG_STREAM`] so that the speeds and colours of a seed are the
+/// same whatever [`CrowdConfig::inattentive_share`] is.
+pub const ATTENTION_RNG_STREAM: u64 = 102;
 
 /// Surface distance (m) beyond the body radius within which static obstacles
 /// are cached for the per-sub-step contact test; the cache is refreshed once
@@ -48,6 +54,13 @@ enum Blocker {
 /// Determinism: everything depends only on the scenario, the world, the
 /// config, the seed and the robot states passed to [`Crowd::substep`]; with no
 /// robot passed, trajectories depend on nothing the robot does.
+///
+/// Imperfect avoidance (SPEC S2.4): the pedestrians plan against the robot as
+/// it was [`CrowdConfig::reaction_time`] ago, the inattentive ones only once
+/// they have noticed it, and their walking velocity changes by at most
+/// [`CrowdConfig::max_acceleration`]. The hard non-overlap constraint of
+/// [`Crowd::substep`] uses the robot's current body, so a pedestrian never
+/// walks into the robot; only the robot's own motion can make contact.
 #[derive(Debug)]
 pub struct Crowd {
     config: CrowdConfig,
@@ -59,15 +72,27 @@ pub struct Crowd {
     substeps: u64,
     time: f64,
     scratch: Vec<usize>,
+    /// The robot passed to the last sub-steps, oldest first, as long as the
+    /// reaction time needs (`None`: absent in that sub-step).
+    robot_history: VecDeque<Option<RobotAgent>>,
 }
 
 impl Crowd {
     /// The crowd of `scenario` in `world` (built from the same scenario),
-    /// drawing speeds and colours from `seed` (stream [`CROWD_RNG_STREAM`]).
+    /// drawing speeds and colours from `seed` (stream [`CROWD_RNG_STREAM`])
+    /// and who is inattentive from stream [`ATTENTION_RNG_STREAM`].
     pub fn new(scenario: &Scenario, world: &StaticWorld, config: CrowdConfig, seed: u64) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(CROWD_RNG_STREAM);
-        let waiting = spawn_schedule(scenario, &config, &mut rng);
+        let stream = |s: u64| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(s);
+            rng
+        };
+        let waiting = spawn_schedule(
+            scenario,
+            &config,
+            &mut stream(CROWD_RNG_STREAM),
+            &mut stream(ATTENTION_RNG_STREAM),
+        );
         Self {
             config,
             obstacles: OrcaObstacles::new(world),
@@ -76,6 +101,7 @@ impl Crowd {
             substeps: 0,
             time: 0.0,
             scratch: Vec::new(),
+            robot_history: VecDeque::new(),
         }
     }
 
@@ -112,22 +138,37 @@ impl Crowd {
 
     /// Advance one physics sub-step of `dt` seconds. `robot` is the robot
     /// after its own sub-step, or `None` for a crowd that does not see it
-    /// (counterfactual run). Returns whether a pedestrian's move was blocked
-    /// by the robot's body (a pedestrian bumped into the robot).
-    pub fn substep(&mut self, world: &StaticWorld, dt: f32, robot: Option<&RobotAgent>) -> bool {
+    /// (counterfactual run).
+    ///
+    /// The plan sees the robot as it was `reaction_time` ago; the moves are
+    /// checked against its current body: a pedestrian blocked by the robot
+    /// slides along it or stops, touching at most, never overlapping. That is
+    /// not a contact: contacts are the robot's moves into a pedestrian.
+    pub fn substep(&mut self, world: &StaticWorld, dt: f32, robot: Option<&RobotAgent>) {
+        let perceived = self.perceive(robot, dt);
         let interval = u64::from(self.config.orca_interval_substeps);
         if self.substeps.is_multiple_of(interval) {
-            self.plan(world, robot, dt * interval as f32);
+            self.plan(world, perceived.as_ref(), dt * interval as f32);
         }
         self.spawn_due(world, robot);
-        let mut robot_contact = false;
         for i in 0..self.pedestrians.len() {
-            robot_contact |= self.integrate(i, world, dt, robot);
+            self.integrate(i, world, dt, robot);
         }
         self.pedestrians.retain(|p| !p.follower.finished());
         self.substeps += 1;
         self.time += f64::from(dt);
-        robot_contact
+    }
+
+    /// Record `robot` and return the robot as the pedestrians perceive it:
+    /// as it was `reaction_time` (rounded to sub-steps of `dt`) ago, or as
+    /// first seen when the record is shorter.
+    fn perceive(&mut self, robot: Option<&RobotAgent>, dt: f32) -> Option<RobotAgent> {
+        let delay = (self.config.reaction_time / dt).round() as usize;
+        self.robot_history.push_back(robot.copied());
+        while self.robot_history.len() > delay + 1 {
+            self.robot_history.pop_front();
+        }
+        self.robot_history.front().copied().flatten()
     }
 
     /// Spawn every due pedestrian whose entry point is free.
@@ -159,9 +200,10 @@ impl Crowd {
         }
     }
 
-    /// ORCA plan for every pedestrian from a snapshot of the current state;
-    /// the velocities are held for `horizon` seconds.
-    fn plan(&mut self, world: &StaticWorld, robot: Option<&RobotAgent>, horizon: f32) {
+    /// ORCA plan for every pedestrian from a snapshot of the current state and
+    /// the `perceived` robot (each pedestrian who attends to it avoids it);
+    /// the velocities are aimed at for `horizon` seconds.
+    fn plan(&mut self, world: &StaticWorld, perceived: Option<&RobotAgent>, horizon: f32) {
         let cfg = &self.config;
         let agents: Vec<Agent> = self
             .pedestrians
@@ -173,7 +215,7 @@ impl Crowd {
                 avoidance_responsibility: 1.0,
             })
             .collect();
-        let robot_agent = robot.map(|r| Agent {
+        let robot_agent = perceived.map(|r| Agent {
             position: vec2(r.position.coords),
             velocity: vec2(r.velocity),
             radius: ROBOT_BODY_RADIUS + cfg.robot_clearance,
@@ -189,6 +231,7 @@ impl Crowd {
         let mut neighbours: Vec<Cow<'_, Agent>> = Vec::new();
         let mut obstacles = Vec::new();
         for i in 0..self.pedestrians.len() {
+            let robot = self.pedestrians[i].attend(perceived, cfg);
             let pref = self.pedestrians[i].preferred_velocity(robot, world, horizon, cfg);
             let ped = &self.pedestrians[i];
             let max_speed = ped.speed * cfg.max_speed_factor;
@@ -234,41 +277,34 @@ impl Crowd {
         }
     }
 
-    /// Move pedestrian `i` by its planned velocity over `dt`, never into a
-    /// static collider, another pedestrian or the robot: a blocked move slides
-    /// along the blocking surface, or is dropped. Returns whether the robot
-    /// blocked it.
-    fn integrate(
-        &mut self,
-        i: usize,
-        world: &StaticWorld,
-        dt: f32,
-        robot: Option<&RobotAgent>,
-    ) -> bool {
-        let p = self.pedestrians[i].position;
-        let step = self.pedestrians[i].planned_velocity * dt;
+    /// Move pedestrian `i` over `dt` toward its planned velocity, changing
+    /// its velocity by at most `max_acceleration * dt`, never into a static
+    /// collider, another pedestrian or the robot's current body: a blocked
+    /// move slides along the blocking surface, or is dropped.
+    fn integrate(&mut self, i: usize, world: &StaticWorld, dt: f32, robot: Option<&RobotAgent>) {
+        let ped = &self.pedestrians[i];
+        let p = ped.position;
+        let change =
+            (ped.planned_velocity - ped.velocity).cap_magnitude(self.config.max_acceleration * dt);
+        let step = (ped.velocity + change) * dt;
         if step == Vector2::zeros() {
             self.pedestrians[i].velocity = Vector2::zeros();
-            return false;
+            return;
         }
         self.refresh_contact_cache(i, world, p + step);
-        let mut robot_contact = false;
         let mut next = p + step;
         if let Some(b) = self.blocker(i, &next, world, robot) {
-            robot_contact |= b == Blocker::Robot;
             let n = self.normal(b, &next, world, robot);
             let into = step.dot(&n).min(0.0);
             let slide = step - n * into;
             next = p + slide;
-            if let Some(b2) = self.blocker(i, &next, world, robot) {
-                robot_contact |= b2 == Blocker::Robot;
+            if self.blocker(i, &next, world, robot).is_some() {
                 next = p;
             }
         }
         let ped = &mut self.pedestrians[i];
         ped.velocity = (next - p) / dt;
         ped.position = next;
-        robot_contact
     }
 
     fn refresh_contact_cache(&mut self, i: usize, world: &StaticWorld, target: Point2<f32>) {
@@ -378,23 +414,83 @@ mode = "once"
     const DT: f32 = 1.0 / 30.0;
 
     #[test]
-    fn a_robot_appearing_in_front_blocks_the_move_and_reports_contact() {
+    fn a_robot_appearing_in_front_blocks_the_move() {
         let s = hall();
         let world = StaticWorld::build(&s, crate::scenario::ObstacleSet::None, 0);
         let mut crowd = Crowd::new(&s, &world, CrowdConfig::default(), 0);
-        // Plan and walk a few sub-steps with no robot.
-        for _ in 0..4 {
-            assert!(!crowd.substep(&world, DT, None));
+        // Walk up to speed (1 m/s after 0.5 s at 2 m/s^2) with no robot.
+        for _ in 0..30 {
+            crowd.substep(&world, DT, None);
         }
         let p = crowd.pedestrians()[0].position();
-        // Between two plans the robot appears just ahead, touching distance.
+        // Between two plans the robot appears just ahead, touching distance:
+        // too late to be perceived, the hard constraint alone stops the move.
         let robot = RobotAgent {
             position: p + Vector2::new(ROBOT_BODY_RADIUS + PEDESTRIAN_RADIUS + 0.01, 0.0),
             velocity: Vector2::zeros(),
         };
-        assert!(crowd.substep(&world, DT, Some(&robot)));
-        let q = crowd.pedestrians()[0].position();
-        assert!((q - robot.position).norm() >= ROBOT_BODY_RADIUS + PEDESTRIAN_RADIUS);
+        for _ in 0..3 {
+            crowd.substep(&world, DT, Some(&robot));
+            let q = crowd.pedestrians()[0].position();
+            assert!((q - robot.position).norm() >= ROBOT_BODY_RADIUS + PEDESTRIAN_RADIUS);
+        }
+        assert!(
+            crowd.pedestrians()[0].position().x > p.x,
+            "it moved up to the body"
+        );
+    }
+
+    #[test]
+    fn the_robot_is_perceived_one_reaction_time_late() {
+        let s = hall();
+        let world = StaticWorld::build(&s, crate::scenario::ObstacleSet::None, 0);
+        let mut crowd = Crowd::new(&s, &world, CrowdConfig::default(), 0);
+        let at = |k: usize| RobotAgent {
+            position: Point2::new(k as f32, 0.0),
+            velocity: Vector2::new(1.0, 0.0),
+        };
+        // 0.5 s = 15 sub-steps of 1/30 s.
+        for k in 0..40 {
+            let seen = crowd.perceive(Some(&at(k)), DT);
+            assert_eq!(seen, Some(at(k.saturating_sub(15))), "sub-step {k}");
+        }
+        // A robot that leaves is still seen for the reaction time.
+        for k in 40..70 {
+            let seen = crowd.perceive(None, DT);
+            assert_eq!(seen, (k < 55).then(|| at(k - 15)), "sub-step {k}");
+        }
+        let instant = CrowdConfig {
+            reaction_time: 0.0,
+            ..CrowdConfig::default()
+        };
+        let mut crowd = Crowd::new(&s, &world, instant, 0);
+        assert_eq!(crowd.perceive(Some(&at(3)), DT), Some(at(3)));
+    }
+
+    #[test]
+    fn walking_velocity_changes_by_at_most_the_acceleration_bound() {
+        let s = hall();
+        let world = StaticWorld::build(&s, crate::scenario::ObstacleSet::None, 0);
+        let cfg = CrowdConfig::default();
+        let bound = cfg.max_acceleration * DT;
+        let mut crowd = Crowd::new(&s, &world, cfg, 0);
+        let mut last = Vector2::zeros();
+        let mut fastest = 0.0f32;
+        for _ in 0..(10 * 30) {
+            crowd.substep(&world, DT, None);
+            let Some(p) = crowd.pedestrians().first() else {
+                break;
+            };
+            let v = p.velocity();
+            assert!(
+                (v - last).norm() <= bound + 1e-5,
+                "{} > {bound}",
+                (v - last).norm()
+            );
+            fastest = fastest.max(v.norm());
+            last = v;
+        }
+        assert!(fastest > 0.99, "it reached its speed: {fastest}");
     }
 
     #[test]

@@ -1,4 +1,5 @@
-//! One pedestrian: body state, route progress and how they yield to the robot.
+//! One pedestrian: body state, route progress, attention and how they yield
+//! to the robot.
 
 use nalgebra::{Point2, Vector2};
 use selfi_core::PedestrianState;
@@ -44,6 +45,10 @@ pub struct Pedestrian {
     pub(crate) color: [u8; 3],
     pub(crate) follower: RouteFollower,
     pub(crate) yield_state: YieldState,
+    /// Ignores the robot until noticing it (drawn at spawn).
+    pub(crate) inattentive: bool,
+    /// An inattentive pedestrian has noticed the robot and is avoiding it.
+    pub(crate) noticed: bool,
     /// Static obstacles near `contact_cache_centre`, for the hard contact test.
     pub(crate) contact_cache: Vec<usize>,
     pub(crate) contact_cache_centre: Point2<f32>,
@@ -77,6 +82,8 @@ impl Pedestrian {
             color: plan.color,
             follower: RouteFollower::new(&plan.route, plan.mode, plan.dwell),
             yield_state: YieldState::Walking,
+            inattentive: plan.inattentive,
+            noticed: false,
             contact_cache: Vec::new(),
             // Far away, so the first sub-step refreshes the cache.
             contact_cache_centre: Point2::new(f32::INFINITY, f32::INFINITY),
@@ -116,6 +123,18 @@ impl Pedestrian {
         self.yield_state
     }
 
+    /// Whether this pedestrian is one of the inattentive share
+    /// ([`CrowdConfig::inattentive_share`]).
+    pub fn inattentive(&self) -> bool {
+        self.inattentive
+    }
+
+    /// Whether the pedestrian currently takes the robot into account: always
+    /// for the attentive, after noticing it for the inattentive.
+    pub fn attends_to_robot(&self) -> bool {
+        !self.inattentive || self.noticed
+    }
+
     /// Progress along the scripted route.
     pub fn route(&self) -> &RouteFollower {
         &self.follower
@@ -128,6 +147,32 @@ impl Pedestrian {
             position: self.position.coords,
             velocity: self.velocity,
         }
+    }
+
+    /// The robot as this pedestrian takes it into account, given the robot
+    /// they `perceive` (already delayed by the reaction time): an inattentive
+    /// pedestrian notices it within [`CrowdConfig::notice_distance`] of
+    /// their body surface and forgets it beyond
+    /// [`CrowdConfig::forget_distance`].
+    pub(crate) fn attend<'a>(
+        &mut self,
+        perceived: Option<&'a RobotAgent>,
+        cfg: &CrowdConfig,
+    ) -> Option<&'a RobotAgent> {
+        let Some(robot) = perceived else {
+            self.noticed = false;
+            return None;
+        };
+        if !self.inattentive {
+            return Some(robot);
+        }
+        let gap = (robot.position - self.position).norm() - ROBOT_BODY_RADIUS - PEDESTRIAN_RADIUS;
+        if gap < cfg.notice_distance {
+            self.noticed = true;
+        } else if gap > cfg.forget_distance {
+            self.noticed = false;
+        }
+        self.noticed.then_some(robot)
     }
 
     /// Preferred velocity for the next plan (m/s): along the route, slowed

@@ -27,6 +27,9 @@ pub struct PedestrianPlan {
     pub mode: PedestrianMode,
     /// Pause at the route ends (s).
     pub dwell: f32,
+    /// Ignores the robot until noticing it within
+    /// [`CrowdConfig::notice_distance`].
+    pub inattentive: bool,
 }
 
 /// Clothing palette (sRGB): muted everyday colours and a few bright ones.
@@ -48,10 +51,16 @@ const CLOTHING: [[u8; 3]; 12] = [
 /// Expand the scenario's pedestrian specs. Every pedestrian draws its speed and
 /// colour from `rng` in id order, whether or not the spec fixes the speed, so
 /// that editing one spec's speed does not change anybody else's draws.
+/// Whether they are inattentive comes from one uniform draw each, in id
+/// order, from the separate `attention_rng` (below
+/// [`CrowdConfig::inattentive_share`]): the speeds and colours do not depend
+/// on the share, and a larger share with the same seed only adds
+/// inattentive people.
 pub fn spawn_schedule(
     scenario: &Scenario,
     config: &CrowdConfig,
     rng: &mut ChaCha8Rng,
+    attention_rng: &mut ChaCha8Rng,
 ) -> Vec<PedestrianPlan> {
     let mut plans = Vec::new();
     let mut id = 0u32;
@@ -63,6 +72,7 @@ pub fn spawn_schedule(
             let base = CLOTHING[rng.random_range(0..CLOTHING.len())];
             let shade: f32 = rng.random_range(0.8..1.2);
             let color = base.map(|c| (f32::from(c) * shade).clamp(0.0, 255.0) as u8);
+            let attention: f32 = attention_rng.random();
             plans.push(PedestrianPlan {
                 id,
                 spawn_time: spec.spawn_time + k as f32 * interval,
@@ -71,6 +81,7 @@ pub fn spawn_schedule(
                 route: route.clone(),
                 mode: spec.mode,
                 dwell: spec.dwell,
+                inattentive: attention < config.inattentive_share,
             });
             id += 1;
         }
@@ -128,7 +139,8 @@ mod tests {
             spec(Some(1.0), None, 0.5),
         ]);
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let plans = spawn_schedule(&s, &CrowdConfig::default(), &mut rng);
+        let mut attention = ChaCha8Rng::seed_from_u64(4);
+        let plans = spawn_schedule(&s, &CrowdConfig::default(), &mut rng, &mut attention);
         let times: Vec<(u32, f32)> = plans.iter().map(|p| (p.id, p.spawn_time)).collect();
         assert_eq!(times, vec![(3, 0.5), (0, 1.0), (1, 3.0), (2, 5.0)]);
         assert_eq!(plans[0].speed, 1.0);
@@ -144,15 +156,51 @@ mod tests {
             &scenario(vec![spec(None, None, 0.0), spec(None, None, 0.0)]),
             &CrowdConfig::default(),
             &mut rng,
+            &mut ChaCha8Rng::seed_from_u64(10),
         );
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let b = spawn_schedule(
             &scenario(vec![spec(Some(1.3), None, 0.0), spec(None, None, 0.0)]),
             &CrowdConfig::default(),
             &mut rng,
+            &mut ChaCha8Rng::seed_from_u64(10),
         );
         assert_eq!(a[1].speed, b[1].speed);
         assert_eq!(a[1].color, b[1].color);
         assert_ne!(a[0].speed, b[0].speed);
+    }
+
+    #[test]
+    fn the_inattentive_share_changes_nothing_else_and_only_adds_people() {
+        let s = scenario(vec![spec(
+            None,
+            Some(RepeatSpec {
+                count: 40,
+                interval: 1.0,
+            }),
+            0.0,
+        )]);
+        let plans = |share: f32| {
+            let config = CrowdConfig {
+                inattentive_share: share,
+                ..CrowdConfig::default()
+            };
+            spawn_schedule(
+                &s,
+                &config,
+                &mut ChaCha8Rng::seed_from_u64(5),
+                &mut ChaCha8Rng::seed_from_u64(6),
+            )
+        };
+        let (none, some, more, all) = (plans(0.0), plans(0.3), plans(0.6), plans(1.0));
+        assert!(none.iter().all(|p| !p.inattentive));
+        assert!(all.iter().all(|p| p.inattentive));
+        let count = |v: &[PedestrianPlan]| v.iter().filter(|p| p.inattentive).count();
+        assert!((4..=20).contains(&count(&some)), "{}", count(&some));
+        for (((a, b), c), d) in none.iter().zip(&some).zip(&more).zip(&all) {
+            assert_eq!((a.speed, a.color), (b.speed, b.color));
+            assert_eq!((a.speed, a.color), (d.speed, d.color));
+            assert!(!b.inattentive || c.inattentive, "nested sets");
+        }
     }
 }
