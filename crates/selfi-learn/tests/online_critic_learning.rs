@@ -50,7 +50,7 @@ fn q_values(s: &Selfi, data: &[Transition]) -> Vec<f32> {
         Tensor::from_data(TensorData::new(prev, [b, 2]), &device),
         Tensor::from_data(TensorData::new(plan, [b, HORIZON, 2]), &device),
     );
-    q.into_data().convert::<f32>().to_vec::<f32>().unwrap()
+    q.into_data().convert::<f32>().try_to_vec::<f32>().unwrap()
 }
 
 fn mean(v: impl IntoIterator<Item = f32>) -> f32 {
@@ -110,7 +110,7 @@ fn a_uniform_shift_of_every_action_has_a_gradient_in_the_actor_step() {
         let g = delta.grad(&grads).unwrap();
         g.into_data()
             .convert::<f32>()
-            .to_vec::<f32>()
+            .try_to_vec::<f32>()
             .unwrap()
             .iter()
             .map(|v| v.abs())
@@ -161,17 +161,42 @@ fn the_critic_sees_the_previous_action_and_learns_a_delayed_penalty() {
 fn on_a_synthetic_chain_qbar_converges_to_r_over_one_minus_gamma() {
     let gamma = 0.8;
     let r = 0.1;
-    let data = chain(32, 7, |i, _| ([0.1 + 0.01 * (i % 4) as f32, 0.0], r));
+    // Plans spread over the whole command range, so that the target's
+    // smoothed pi'(s') lies among the data (no extrapolation to unseen
+    // actions), and the same reward for every action.
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let plans: Vec<[f32; 2]> = (0..64)
+        .map(|_| [rng.random_range(0.0..0.5), rng.random_range(-1.0..1.0)])
+        .collect();
+    let data = chain(64, 7, |i, _| (plans[i], r));
     let batch = refs(&data);
-    let mut s = selfi(critic_config(gamma));
-    for _ in 0..3000 {
-        s.update(&batch).unwrap();
-    }
-    let q = mean(q_values(&s, &data));
+    // A learning rate at which the critic tracks its target, so that what
+    // is measured is the Bellman propagation through the soft targets: time
+    // constant 1 / (rho (1 - gamma)) = 1000 updates at rho = 0.005 when the
+    // targets move on every update, twice that when they move only with the
+    // actor (TD3's schedule, the code before the fix).
+    let value_after = |every_update: bool| {
+        let mut s = selfi(SelfiConfig {
+            critic_learning_rate: 1e-3,
+            critic_target_every_update: every_update,
+            ..critic_config(gamma)
+        });
+        for _ in 0..3000 {
+            s.update(&batch).unwrap();
+        }
+        mean(q_values(&s, &data))
+    };
+    let (every, with_actor) = (value_after(true), value_after(false));
     let fixed_point = r / (1.0 - gamma);
+    // 1 - exp(-3) = 95 % of the way with a perfect tracker; the clipped
+    // double Q and the tracking lag keep it somewhat below, never above.
     assert!(
-        (q - fixed_point).abs() < 0.1 * fixed_point,
-        "Qbar {q}, r / (1 - gamma) = {fixed_point}"
+        every > 0.7 * fixed_point && every < 1.05 * fixed_point,
+        "Qbar {every}, r / (1 - gamma) = {fixed_point}"
+    );
+    assert!(
+        every > with_actor + 0.1 * fixed_point,
+        "targets every update {every} vs with the actor {with_actor}"
     );
 }
 

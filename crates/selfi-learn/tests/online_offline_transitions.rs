@@ -71,7 +71,7 @@ fn offline_transitions_carry_the_frozen_features_the_recorded_action_and_the_liv
 
     // Features: the eval-mode encoder on s_t and on s_{t+1}, both with the goal of t.
     let encoder = policy.encoder.valid();
-    for &i in &[0usize, 20, 58] {
+    for &i in &[0usize, 20, n - 1] {
         let (t, pick) = (&transitions[i], picks[i]);
         let batch = host_batch(&data, &[pick], 16, true);
         let x = images_to_input(&batch.images, 2, 16, &device).unwrap();
@@ -84,7 +84,7 @@ fn offline_transitions_carry_the_frozen_features_the_recorded_action_and_the_liv
         // after it at least 0.3 m away.
         let seg = data.segment_of(pick.row);
         assert!(pick.goal_row >= (pick.row + 15).min(seg.first + seg.len - 1));
-        assert!(pick.goal_row <= seg.first + seg.len - 1);
+        assert!(pick.goal_row < seg.first + seg.len);
         let relative = data.relative(pick.row, pick.goal_row);
         assert!(relative.translation.vector.norm() >= 0.3);
         let goal = pose_xyt(&relative);

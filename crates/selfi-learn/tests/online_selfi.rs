@@ -258,21 +258,8 @@ fn targets_move_by_the_soft_update_rate_after_each_actor_update() {
     let data = transitions(16, 8);
     let batch = refs(&data);
     let rate = 0.1;
-    let mut s = selfi(SelfiConfig {
-        target_update_rate: rate,
-        ..config()
-    });
-    let (actor0, critic0) = (weights(s.target_actor()), weights(s.target_critic()));
-    assert_eq!(actor0, weights(s.actor()));
-    s.update(&batch).unwrap();
-    // Critic-only update: targets untouched.
-    assert_eq!(weights(s.target_actor()), actor0);
-    assert_eq!(weights(s.target_critic()), critic0);
-    s.update(&batch).unwrap();
-    for (target, old, online) in [
-        (weights(s.target_actor()), &actor0, weights(s.actor())),
-        (weights(s.target_critic()), &critic0, weights(s.critic())),
-    ] {
+    // Polyak: every value of `target` is (1 - rate) old + rate online.
+    let check = |target: Vec<f32>, old: &[f32], online: Vec<f32>| {
         assert_eq!(target.len(), online.len());
         let mut moved = 0;
         for i in 0..target.len() {
@@ -284,7 +271,39 @@ fn targets_move_by_the_soft_update_rate_after_each_actor_update() {
             moved += usize::from(target[i] != old[i]);
         }
         assert!(moved > target.len() / 2, "{moved} of {}", target.len());
-    }
+    };
+    // Default: the critic targets follow every critic update, the actor
+    // target every actor update.
+    let mut s = selfi(SelfiConfig {
+        target_update_rate: rate,
+        ..config()
+    });
+    let (actor0, critic0) = (weights(s.target_actor()), weights(s.target_critic()));
+    assert_eq!(actor0, weights(s.actor()));
+    s.update(&batch).unwrap();
+    assert_eq!(weights(s.target_actor()), actor0, "critic-only update");
+    check(weights(s.target_critic()), &critic0, weights(s.critic()));
+    let critic1 = weights(s.target_critic());
+    s.update(&batch).unwrap();
+    check(weights(s.target_actor()), &actor0, weights(s.actor()));
+    check(weights(s.target_critic()), &critic1, weights(s.critic()));
+
+    // TD3's schedule: both targets move only with the actor.
+    let mut td3 = selfi(SelfiConfig {
+        target_update_rate: rate,
+        critic_target_every_update: false,
+        ..config()
+    });
+    td3.update(&batch).unwrap();
+    assert_eq!(weights(td3.target_actor()), actor0);
+    assert_eq!(weights(td3.target_critic()), critic0);
+    td3.update(&batch).unwrap();
+    check(weights(td3.target_actor()), &actor0, weights(td3.actor()));
+    check(
+        weights(td3.target_critic()),
+        &critic0,
+        weights(td3.critic()),
+    );
 }
 
 #[test]
