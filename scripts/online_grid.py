@@ -8,9 +8,10 @@ Usage:
   online_grid.py report DIR [DIR ...] [--out TABLE_DIR]
 
 A CELL is `NAME=METHOD[:CONFIG.toml]`: `selfi=selfi`, `ft=sacson-ft`,
-`ft-matched=sacson-ft-matched`, `no-prev=selfi:ablations/no_prev.toml`, or
-`NAME=eval` for the starting policy evaluated without training (`selfi eval
---controller checkpoint:POLICY`, the same evaluation laps and seed).
+`ft-matched=sacson-ft-matched`, `no-prev=selfi:grids/ablations/no_previous_action.toml`, `NAME=eval` for the
+starting policy evaluated without training (`selfi eval --controller
+checkpoint:POLICY`, the same evaluation laps and seed), or `NAME=sampling`
+for the sampling-based motion planner with the true goal pose (`*`).
 
 `run` starts each cell x seed as its own `selfi train` (or `selfi eval`)
 process, at most `--jobs` at a time, in `DIR/NAME/sS`; a cell whose run
@@ -49,6 +50,7 @@ import autonomy  # noqa: E402  (same folder)
 METRICS = ["IDV", "NCO", "UFS", "CP", "CO", "Int", "SPL", "STL", "driven_share"]
 LOWER_IS_BETTER = {"IDV", "NCO", "UFS", "CP", "CO", "Int"}
 KINDS = ["glass", "small_object", "thin_legged", "furniture", "wall"]
+CAUSES = ["pedestrian_contact", "stuck_in_contact", "stuck", "off_route", "collision"]
 
 # Student t quantiles t_{0.975, n-1} for n = 2..30.
 T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201,
@@ -80,10 +82,10 @@ def parse_cell(text):
 
 def run_command(args, method, config, seed, run_dir):
     exe = args.selfi
-    if method == "eval":
-        cmd = [exe, "eval", "--scenario", args.scenario, "--controller",
-               f"checkpoint:{args.init}", "--laps", str(args.eval_laps),
-               "--seed", str(seed), "--out", str(run_dir)]
+    if method in ("eval", "sampling"):
+        controller = "sampling" if method == "sampling" else f"checkpoint:{args.init}"
+        cmd = [exe, "eval", "--scenario", args.scenario, "--controller", controller,
+               "--laps", str(args.eval_laps), "--seed", str(seed), "--out", str(run_dir)]
     else:
         cmd = [exe, "train", "--scenario", args.scenario, "--method", method,
                "--init", args.init, "--pednet", args.pednet, "--laps", str(args.laps),
@@ -96,7 +98,8 @@ def run_command(args, method, config, seed, run_dir):
 
 
 def finished(method, run_dir):
-    return (run_dir / ("summary.json" if method == "eval" else "report.json")).is_file()
+    evaluation = method in ("eval", "sampling")
+    return (run_dir / ("summary.json" if evaluation else "report.json")).is_file()
 
 
 def run_grid(args):
@@ -173,6 +176,8 @@ def seed_means(run_dir):
     laps = max(1, len(rows))
     for kind in KINDS:
         means[f"CO_{kind}"] = report["static_contacts"].get(kind, 0) / laps
+    for cause in CAUSES:
+        means[f"Int_{cause}"] = report["interventions"].get(cause, 0) / laps
     curve = None
     train_laps = run_dir / "laps.csv"
     if (run_dir / "report.json").is_file() and train_laps.is_file():
@@ -205,7 +210,7 @@ def fmt(mean, half, digits):
 
 def write_report(cells, out):
     out.mkdir(parents=True, exist_ok=True)
-    columns = METRICS + [f"CO_{k}" for k in KINDS]
+    columns = METRICS + [f"CO_{k}" for k in KINDS] + [f"Int_{c}" for c in CAUSES]
     digits = {m: (2 if m in ("SPL", "STL", "driven_share") else 1) for m in columns}
     lines = ["| cell | seeds | " + " | ".join(columns) + " |",
              "|---|---|" + "---|" * len(columns)]
@@ -220,7 +225,8 @@ def write_report(cells, out):
         rows.append(row)
     lines.append("")
     lines.append("Mean over seeds ± half-width of Student's 95 % interval (each seed: the mean "
-                 "of its evaluation laps). CO_kind: static contacts per lap by what was hit.")
+                 "of its evaluation laps). CO_kind: static contacts per lap by what was hit; "
+                 "Int_cause: interventions per lap by trigger.")
     lines.append("")
     lines.append("Interventions per training lap (mean over seeds):")
     lines.append("")
@@ -249,7 +255,7 @@ def curves_svg(cells):
         std = [statistics.stdev([c[i] for c in entry["curves"]]) if len(entry["curves"]) > 1
                else 0.0 for i in range(n)]
         series.append((name, mean, std, len(entry["curves"])))
-    w, h, left, bottom, top, right = 760, 420, 60, 50, 40, 170
+    w, h, left, bottom, top, right = 820, 420, 60, 50, 40, 230
     laps = max((len(s[1]) for s in series), default=1)
     ymax = max((m + s for _, mean, std, _ in series for m, s in zip(mean, std)), default=1.0)
     ymax = max(1.0, math.ceil(ymax))

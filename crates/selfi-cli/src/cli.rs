@@ -133,8 +133,9 @@ pub struct DemoArgs {
     /// source tree).
     #[arg(long)]
     pub assets: Option<PathBuf>,
-    /// SELFI online training laps on env1 (default: 5).
-    #[arg(long, default_value_t = 5)]
+    /// SELFI online training laps on env1 (default: 15, the paper's; about
+    /// 5 minutes of the demo's 6–7 on 2 cores).
+    #[arg(long, default_value_t = 15)]
     pub train_laps: usize,
     /// Evaluation laps before and after (default: 3).
     #[arg(long, default_value_t = 3)]

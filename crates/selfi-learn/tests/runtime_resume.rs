@@ -144,8 +144,36 @@ fn resumed_run_is_bit_for_bit_the_uninterrupted_run() {
         "updates.csv",
         "eval/trajectory.jsonl",
         "eval/laps.csv",
+        "qbar_map.csv",
+        "qbar_map.svg",
     ] {
         assert_eq!(read(&a.join(file)), read(&b.join(file)), "{file}");
+    }
+    // What the critic learned: one row per streamed online state (the first
+    // step has no earlier pose), finite values, and the hazard script reads it.
+    let map = String::from_utf8(read(&b.join("qbar_map.csv"))).unwrap();
+    let rows: Vec<&str> = map.lines().skip(1).collect();
+    assert!(rows.len() >= 20, "{} rows", rows.len());
+    assert!(rows.iter().all(|r| r
+        .split(',')
+        .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite))));
+    let python = std::env::var("SELFI_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/qbar_by_hazard.py");
+    match std::process::Command::new(&python).arg(&script).arg(&b).output() {
+        Ok(out) => {
+            let text = String::from_utf8_lossy(&out.stdout);
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            let total: usize = text
+                .lines()
+                .nth(2)
+                .unwrap()
+                .split('(')
+                .skip(1)
+                .map(|c| c.split(')').next().unwrap().parse::<usize>().unwrap())
+                .sum();
+            assert_eq!(total, rows.len(), "every state in one group: {text}");
+        }
+        Err(e) => eprintln!("skipping scripts/qbar_by_hazard.py ({python}: {e})"),
     }
     assert_eq!(
         tensors(&a.join("checkpoint.safetensors")),

@@ -29,6 +29,9 @@ use crate::cli::{CollectArgs, DemoArgs, PretrainArgs, TrainArgs};
 /// time, a few seconds to collect and encode).
 pub const DEMO_DATA_STEPS: u64 = 3000;
 
+/// The paper's online training laps ("15 laps or two hours").
+pub const PAPER_TRAIN_LAPS: usize = 15;
+
 /// File names in the assets directory.
 pub const SHIPPED_SACSON: &str = "sacson-cpu-f16.safetensors";
 /// PedNet shipped beside it.
@@ -200,10 +203,17 @@ pub fn run(args: DemoArgs) -> Result<()> {
         after.updates,
         after.final_version
     );
-    println!(
-        "Note: the paper trains 15 laps; {} laps measure the start of self-improvement, not its end.",
-        args.train_laps
-    );
+    if args.train_laps < PAPER_TRAIN_LAPS {
+        println!(
+            "Note: the paper trains {PAPER_TRAIN_LAPS} laps; {} laps measure the start of self-improvement, not its end.",
+            args.train_laps
+        );
+    } else {
+        println!(
+            "{} training laps, as in the paper; three evaluation laps of one seed are noisy (docs/results.md has the 4-seed grid).",
+            args.train_laps
+        );
+    }
     let table_path = out.join("before_after.md");
     selfi_learn::checkpoint::write_atomic(&table_path, table.as_bytes())?;
     println!("\nFigures and logs:");
@@ -212,6 +222,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         ("SACSoN run (top-down)", out.join("sacson-eval/map.svg")),
         ("SELFI training laps", train_dir.join("map.svg")),
         ("interventions per lap", train_dir.join("interventions.svg")),
+        ("what the critic learned", train_dir.join("qbar_map.svg")),
         ("SELFI evaluation", train_dir.join("eval/map.svg")),
         ("closest encounter", train_dir.join("eval/encounter.svg")),
     ] {
