@@ -154,15 +154,24 @@ fn resumed_run_is_bit_for_bit_the_uninterrupted_run() {
     let map = String::from_utf8(read(&b.join("qbar_map.csv"))).unwrap();
     let rows: Vec<&str> = map.lines().skip(1).collect();
     assert!(rows.len() >= 20, "{} rows", rows.len());
-    assert!(rows.iter().all(|r| r
-        .split(',')
-        .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite))));
+    assert!(rows.iter().all(|r| {
+        r.split(',')
+            .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite))
+    }));
     let python = std::env::var("SELFI_PYTHON").unwrap_or_else(|_| "python3".into());
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/qbar_by_hazard.py");
-    match std::process::Command::new(&python).arg(&script).arg(&b).output() {
+    match std::process::Command::new(&python)
+        .arg(&script)
+        .arg(&b)
+        .output()
+    {
         Ok(out) => {
             let text = String::from_utf8_lossy(&out.stdout);
-            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
             let total: usize = text
                 .lines()
                 .nth(2)
