@@ -134,7 +134,7 @@ pub struct DemoArgs {
     #[arg(long)]
     pub assets: Option<PathBuf>,
     /// SELFI online training laps on env1 (default: 15, the paper's; about
-    /// 5 minutes of the demo's 6–7 on 2 cores).
+    /// 25 s each on 2 cores).
     #[arg(long, default_value_t = 15)]
     pub train_laps: usize,
     /// Evaluation laps before and after (default: 3).

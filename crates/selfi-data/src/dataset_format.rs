@@ -363,7 +363,7 @@ pub const TENSORS: &[TensorSpec] = &[
         U8,
         &[],
         "1",
-        "intervention triggered at this step: 0 none, 1 collision, 2 stuck, 3 off route",
+        "intervention triggered at this step: 0 none, 1 collision (rule `every_contact` only), 2 stuck, 3 off route, 4 pedestrian contact, 5 stuck in contact (see `docs/evaluation-metrics.md`)",
     ),
     spec(
         "gt_pose",
