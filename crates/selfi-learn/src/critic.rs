@@ -233,12 +233,9 @@ impl Critic {
         prev_action: Tensor<2>,
         actions: Tensor<3>,
     ) -> Tensor<2> {
-        let x = self.input(feature, prev_action, actions);
-        let x = relu(self.bn0.forward(self.fc0.forward(x)));
-        let x = relu(self.bn1.forward(self.fc1.forward(x)));
-        let x = relu(self.bn2.forward(self.fc2.forward(x)));
-        let x = relu(self.bn3.forward(self.fc3.forward(x)));
-        self.fc4.forward(x)
+        self.layers(self.input(feature, prev_action, actions), |bn, x| {
+            bn.forward(x)
+        })
     }
 
     /// `Qbar(feature, a_{t-1}, tau)` with every batch norm on its running
@@ -251,11 +248,19 @@ impl Critic {
         prev_action: Tensor<2>,
         actions: Tensor<3>,
     ) -> Tensor<2> {
-        let x = self.input(feature, prev_action, actions);
-        let x = relu(batch_norm_running(&self.bn0, self.fc0.forward(x)));
-        let x = relu(batch_norm_running(&self.bn1, self.fc1.forward(x)));
-        let x = relu(batch_norm_running(&self.bn2, self.fc2.forward(x)));
-        let x = relu(batch_norm_running(&self.bn3, self.fc3.forward(x)));
+        self.layers(
+            self.input(feature, prev_action, actions),
+            batch_norm_running,
+        )
+    }
+
+    /// The five layers on the input row, each hidden one `FC -> norm ->
+    /// ReLU` with `norm` the batch norm as the caller applies it.
+    fn layers(&self, x: Tensor<2>, norm: impl Fn(&BatchNorm, Tensor<2>) -> Tensor<2>) -> Tensor<2> {
+        let x = relu(norm(&self.bn0, self.fc0.forward(x)));
+        let x = relu(norm(&self.bn1, self.fc1.forward(x)));
+        let x = relu(norm(&self.bn2, self.fc2.forward(x)));
+        let x = relu(norm(&self.bn3, self.fc3.forward(x)));
         self.fc4.forward(x)
     }
 }

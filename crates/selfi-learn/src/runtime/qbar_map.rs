@@ -19,13 +19,11 @@ use nalgebra::Point2;
 use plotters::prelude::*;
 use selfi_eval::figures::{MapDrawing, viridis};
 use selfi_eval::primitive_map::{ObjectKind, ObjectShape};
-use selfi_eval::world_map::map_drawing;
 use selfi_eval::{RobotLog, atomic_write, read_trajectory};
-use selfi_sim::scenario::Scenario;
-use selfi_sim::world::StaticWorld;
 
 use crate::online::{Method, Transition};
 use crate::runtime::runtime_error::RuntimeError;
+use crate::runtime::training_figures::logged_map_drawing;
 
 /// File names of the figure and its values in a training run directory.
 pub mod files {
@@ -105,10 +103,7 @@ pub fn write_qbar_map(
         return Ok(None);
     };
     let header = &log.header;
-    let scenario = Scenario::from_toml_str(&header.scenario_source, &header.scenario)
-        .map_err(|e| report(e.to_string()))?;
-    let world = StaticWorld::build(&scenario, header.obstacle_set, header.seed);
-    let drawing = map_drawing(&scenario, &world);
+    let drawing = logged_map_drawing(&log)?;
     let title = format!(
         "{} — {}: Qbar(s, pi(s)) minus its mean along the training path",
         header.scenario,

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use nalgebra::Point2;
 use selfi_eval::figures::{
-    InterventionCurve, InterventionFigureConfig, TrajectoryFigureConfig, render_interventions_svg,
-    render_trajectory_svg,
+    InterventionCurve, InterventionFigureConfig, MapDrawing, TrajectoryFigureConfig,
+    render_interventions_svg, render_trajectory_svg,
 };
 use selfi_eval::world_map::map_drawing;
 use selfi_eval::{LapMetrics, RobotLog, read_trajectory};
@@ -80,6 +80,20 @@ pub fn closest_encounter(log: &RobotLog) -> Option<(usize, Encounter)> {
         })
 }
 
+/// The floor plan of the world a robot log was recorded in (its embedded
+/// scenario, obstacle set and seed), for top-down figures.
+///
+/// # Errors
+///
+/// [`RuntimeError::Report`] if the embedded scenario does not parse.
+pub fn logged_map_drawing(log: &RobotLog) -> Result<MapDrawing, RuntimeError> {
+    let header = &log.header;
+    let scenario = Scenario::from_toml_str(&header.scenario_source, &header.scenario)
+        .map_err(|e| RuntimeError::Report(e.to_string()))?;
+    let world = StaticWorld::build(&scenario, header.obstacle_set, header.seed);
+    Ok(map_drawing(&scenario, &world))
+}
+
 /// Writes a time-lapse SVG of the closest encounter of the robot log at
 /// `log_path` to `svg_path` (nothing when no pedestrian was ever present).
 ///
@@ -97,10 +111,7 @@ pub fn render_closest_encounter(
         return Ok(None);
     };
     let header = &log.header;
-    let scenario = Scenario::from_toml_str(&header.scenario_source, &header.scenario)
-        .map_err(|e| report(e.to_string()))?;
-    let world = StaticWorld::build(&scenario, header.obstacle_set, header.seed);
-    let drawing = map_drawing(&scenario, &world);
+    let drawing = logged_map_drawing(&log)?;
     let lo_i = index.saturating_sub(ENCOUNTER_HALF_WINDOW);
     let hi_i = (index + ENCOUNTER_HALF_WINDOW + 1).min(log.records.len());
     let records = &log.records[lo_i..hi_i];
