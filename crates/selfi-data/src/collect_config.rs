@@ -100,7 +100,9 @@ pub struct CollectConfig {
     /// Topological-map recording.
     pub map_recorder: MapRecorderConfig,
     /// The sampling planner under the exploration (default: the paper's,
-    /// with the ground-truth goal `*`: the driver only has to produce data).
+    /// with the ground-truth goal `*`: the driver only has to produce data;
+    /// without the evaluation baseline's bumper memory, as the shipped
+    /// dataset was made).
     pub planner: SamplingPlannerConfig,
     /// Exploration perturbations.
     pub exploration: ExplorationConfig,
@@ -158,7 +160,13 @@ impl CollectConfig {
             building_attempts: 4,
             navigation: NavigationStackConfig::default(),
             map_recorder: MapRecorderConfig::default(),
-            planner: SamplingPlannerConfig::default(),
+            // Without the bumper memory (the planner as the paper describes
+            // it): the driver that made the shipped dataset, so `collect`
+            // still writes it byte for byte.
+            planner: SamplingPlannerConfig {
+                bumper_memory: None,
+                ..SamplingPlannerConfig::default()
+            },
             exploration: ExplorationConfig::default(),
             reward: OnlineRewardConfig::default(),
         }

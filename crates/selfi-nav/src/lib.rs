@@ -6,6 +6,7 @@
 //! Written against `selfi-core` only, so a real robot can replace the
 //! simulator underneath.
 
+pub mod bumper_memory;
 pub mod controller;
 pub mod error;
 pub mod goal_selection;
@@ -22,6 +23,7 @@ mod test_fixtures;
 pub mod topological_map;
 pub mod unicycle;
 
+pub use bumper_memory::{BumperMemory, BumperMemoryConfig};
 pub use controller::{ControlInput, Controller, Privileged};
 pub use error::NavError;
 pub use goal_selection::{GoalTracker, GoalTrackerConfig};

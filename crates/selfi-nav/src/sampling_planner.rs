@@ -20,12 +20,19 @@
 //! among equally penalized primitives the goal term decides; there is no
 //! special "stop" rule (stopping is primitive `(0, 0)`, which is chosen only
 //! when it costs least). Ties go to the earlier primitive in the list.
+//!
+//! **After a bump** (the project's addition, on by default, off with
+//! `bumper_memory = None`): the bumper's contact is remembered as virtual
+//! obstacle points that count towards `C_ob` at the body's radius, and while
+//! no driving primitive clears them the planner turns in place. See
+//! [`crate::bumper_memory`] for why and how.
 
 use nalgebra::Vector2;
 use selfi_core::constants::{FOOTPRINT_RADIUS, HORIZON, INTIMATE_DISTANCE};
 use selfi_core::{Action, Pose2};
 use serde::{Deserialize, Serialize};
 
+use crate::bumper_memory::{BumperMemory, BumperMemoryConfig};
 use crate::controller::{ControlInput, Controller};
 use crate::error::{NavError, check};
 use crate::pedestrian_prediction::{ConstantVelocity, PedestrianPredictor};
@@ -66,6 +73,10 @@ pub struct SamplingPlannerConfig {
     /// Use the ground-truth goal when the input has privileged data (the
     /// paper's `*` baseline) (default: `true`).
     pub use_privileged_goal: bool,
+    /// Remember bumps and turn in place away from them (default: on, with
+    /// [`BumperMemoryConfig::default`]; `None` is the planner as the paper
+    /// describes it, which pushes on after a bump).
+    pub bumper_memory: Option<BumperMemoryConfig>,
 }
 
 impl Default for SamplingPlannerConfig {
@@ -78,6 +89,7 @@ impl Default for SamplingPlannerConfig {
             pedestrian_cost: 1000.0,
             pedestrian_radius: INTIMATE_DISTANCE,
             use_privileged_goal: true,
+            bumper_memory: Some(BumperMemoryConfig::default()),
         }
     }
 }
@@ -126,6 +138,9 @@ impl SamplingPlannerConfig {
         ] {
             check(ok, field, value, "must be a non-negative finite number")?;
         }
+        if let Some(memory) = &self.bumper_memory {
+            memory.validate()?;
+        }
         Ok(())
     }
 }
@@ -139,8 +154,11 @@ pub struct PrimitiveEvaluation {
     pub poses: [Pose2; HORIZON],
     /// `min_i ||p^g - p_i||^2` (m^2).
     pub goal_cost: f32,
-    /// `C_ob` or `0`.
+    /// `C_ob` or `0` (the cloud, or a remembered bump).
     pub obstacle_cost: f32,
+    /// Whether a pose comes within the bumper memory's radius of a
+    /// remembered bump (then `obstacle_cost` is `C_ob`).
+    pub hits_bump: bool,
     /// `C_ped` or `0`.
     pub pedestrian_cost: f32,
 }
@@ -159,6 +177,12 @@ pub struct SamplingPlanner<P = ConstantVelocity> {
     /// Each primitive with its virtual poses (constant, computed once).
     primitives: Vec<(Action, [Pose2; HORIZON])>,
     predictor: P,
+    /// Remembered bumps (empty unless `bumper_memory` is on).
+    memory: BumperMemory,
+    /// The side (`+1` left, `-1` right) of a turn-in-place recovery in
+    /// progress; kept until a driving primitive is free, so the robot does not
+    /// swing back and forth.
+    recovery_side: Option<f32>,
 }
 
 impl SamplingPlanner<ConstantVelocity> {
@@ -182,6 +206,8 @@ impl<P: PedestrianPredictor> SamplingPlanner<P> {
             config,
             primitives,
             predictor,
+            memory: BumperMemory::default(),
+            recovery_side: None,
         })
     }
 
@@ -199,9 +225,17 @@ impl<P: PedestrianPredictor> SamplingPlanner<P> {
         }
     }
 
-    /// Cost of every primitive, in the order of the configuration.
+    /// The remembered bumps.
+    pub fn bumper_memory(&self) -> &BumperMemory {
+        &self.memory
+    }
+
+    /// Cost of every primitive, in the order of the configuration, against
+    /// the cloud, the pedestrians and the bumps remembered so far.
     pub fn evaluate(&self, input: &ControlInput) -> Vec<PrimitiveEvaluation> {
         let goal = self.goal(input).translation.vector;
+        let bumps = self.memory.in_robot_frame(&input.pose);
+        let bump_radius = self.config.bumper_memory.as_ref().map_or(0.0, |m| m.radius);
         self.primitives
             .iter()
             .map(|(action, poses)| {
@@ -215,6 +249,9 @@ impl<P: PedestrianPredictor> SamplingPlanner<P> {
                     min_distance(&input.point_cloud, p)
                         .is_some_and(|d| d < self.config.obstacle_radius)
                 });
+                let hits_bump = positions
+                    .iter()
+                    .any(|p| min_distance(&bumps, p).is_some_and(|d| d < bump_radius));
                 let predictions =
                     self.predictor
                         .predict(&input.pedestrian_tracks, &input.robot_past, poses);
@@ -228,7 +265,8 @@ impl<P: PedestrianPredictor> SamplingPlanner<P> {
                     action: *action,
                     poses: *poses,
                     goal_cost,
-                    obstacle_cost: if hits_obstacle {
+                    hits_bump,
+                    obstacle_cost: if hits_obstacle || hits_bump {
                         self.config.obstacle_cost
                     } else {
                         0.0
@@ -245,15 +283,19 @@ impl<P: PedestrianPredictor> SamplingPlanner<P> {
 
     /// The primitive of least cost (the first one on ties).
     pub fn plan(&self, input: &ControlInput) -> PrimitiveEvaluation {
-        let evaluations = self.evaluate(input);
-        let mut best = evaluations[0];
-        for e in &evaluations[1..] {
-            if e.total().total_cmp(&best.total()).is_lt() {
-                best = *e;
-            }
-        }
-        best
+        least_cost(&self.evaluate(input))
     }
+}
+
+/// The evaluation of least total cost (the first one on ties).
+fn least_cost(evaluations: &[PrimitiveEvaluation]) -> PrimitiveEvaluation {
+    let mut best = evaluations[0];
+    for e in &evaluations[1..] {
+        if e.total().total_cmp(&best.total()).is_lt() {
+            best = *e;
+        }
+    }
+    best
 }
 
 impl<P: PedestrianPredictor> Controller for SamplingPlanner<P> {
@@ -265,11 +307,33 @@ impl<P: PedestrianPredictor> Controller for SamplingPlanner<P> {
         }
     }
 
-    /// Stateless: nothing to forget.
-    fn reset(&mut self) {}
+    /// Forget the remembered bumps and any recovery in progress.
+    fn reset(&mut self) {
+        self.memory.clear();
+        self.recovery_side = None;
+    }
 
     fn act(&mut self, input: &ControlInput) -> Action {
-        self.plan(input).action
+        let Some(memory) = self.config.bumper_memory.clone() else {
+            return self.plan(input).action;
+        };
+        let obs = &input.observation;
+        self.memory
+            .update(&memory, obs.time, &input.pose, obs.events.collision);
+        let evaluations = self.evaluate(input);
+        let mut driving = evaluations.iter().filter(|e| e.action.v > 0.0).peekable();
+        let boxed_in = driving.peek().is_some() && driving.all(|e| e.hits_bump);
+        if !boxed_in {
+            self.recovery_side = None;
+            return least_cost(&evaluations).action;
+        }
+        let goal_side = if self.goal(input).translation.y < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        let side = *self.recovery_side.get_or_insert(goal_side);
+        Action::new(0.0, side * memory.turn_rate)
     }
 }
 
@@ -441,6 +505,86 @@ mod tests {
         .unwrap();
         assert_eq!(estimated_only.act(&input), Action::new(0.5, 0.0));
         assert_eq!(estimated_only.name(), "sampling-planner");
+    }
+
+    /// The robot at map pose `pose`, the goal 3 m ahead of the origin along
+    /// +x, nothing in the cloud, the bumper as given.
+    fn bumped_input(pose: Pose2, time: f32, bumped: bool) -> ControlInput {
+        let goal = pose.inverse() * pose_from_xyt(3.0, 0.0, 0.0);
+        let mut input = control_input(goal, vec![], vec![], None);
+        input.pose = pose;
+        input.observation.time = time;
+        input.observation.events.collision = bumped;
+        input
+    }
+
+    #[test]
+    fn after_a_head_on_bump_it_turns_in_place_then_drives_clear_of_it() {
+        let mut p = planner();
+        // An unseen obstacle just ahead: the bumper fires, the cloud is empty.
+        let start = Pose2::identity();
+        let first = p.act(&bumped_input(start, 0.0, true));
+        assert_eq!(p.bumper_memory().len(), 5);
+        // Goal straight ahead (y = 0): the recovery turns left, in place.
+        assert_eq!(first, Action::new(0.0, 0.9));
+        // Turn as commanded, 0.3 rad a step, until it drives again.
+        let mut heading = 0.0f32;
+        let mut turns = 1;
+        let driving = loop {
+            heading += 0.3;
+            let pose = pose_from_xyt(0.0, 0.0, heading);
+            // After the first turns the goal lies to the right; the side is
+            // kept, so the robot does not swing back into the bump.
+            let a = p.act(&bumped_input(pose, 0.33 * turns as f32, false));
+            if a.v > 0.0 {
+                break (pose, a);
+            }
+            assert_eq!(a, Action::new(0.0, 0.9), "turn {turns}");
+            turns += 1;
+            assert!(turns < 12, "still turning after {turns} steps");
+        };
+        let (pose, _) = driving;
+        let best = p.plan(&bumped_input(pose, 0.33 * turns as f32, false));
+        assert!(!best.hits_bump);
+        assert_eq!(best.obstacle_cost, 0.0);
+        let bumps = p.bumper_memory().in_robot_frame(&pose);
+        for q in &best.poses {
+            let d = min_distance(&bumps, &q.translation.vector).unwrap();
+            assert!(d >= 0.3, "planned pose {q:?} is {d} m from the bump");
+        }
+        // Forgetting: a reset clears the memory.
+        p.reset();
+        assert!(p.bumper_memory().is_empty());
+    }
+
+    #[test]
+    fn the_goal_side_chooses_the_turn_and_without_memory_it_pushes_on() {
+        let mut p = planner();
+        let mut input = bumped_input(Pose2::identity(), 0.0, true);
+        input.local_goal = pose_from_xyt(3.0, -0.5, 0.0);
+        assert_eq!(p.act(&input), Action::new(0.0, -0.9));
+
+        let mut paper = SamplingPlanner::new(SamplingPlannerConfig {
+            bumper_memory: None,
+            ..SamplingPlannerConfig::default()
+        })
+        .unwrap();
+        let input = bumped_input(Pose2::identity(), 0.0, true);
+        assert_eq!(paper.act(&input), Action::new(0.5, 0.0));
+        assert!(paper.bumper_memory().is_empty());
+    }
+
+    #[test]
+    fn a_bump_behind_does_not_stop_it() {
+        let mut p = planner();
+        // Bumped while facing -x, then turned around to face the goal.
+        p.act(&bumped_input(
+            pose_from_xyt(0.0, 0.0, std::f32::consts::PI),
+            0.0,
+            true,
+        ));
+        let a = p.act(&bumped_input(Pose2::identity(), 0.33, false));
+        assert_eq!(a, Action::new(0.5, 0.0));
     }
 
     #[test]
