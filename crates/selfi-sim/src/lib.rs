@@ -3,6 +3,7 @@
 //! omnidirectional camera. Deterministic from a seed.
 
 pub mod crowd;
+pub mod parse_excerpt;
 pub mod procedural;
 pub mod render;
 pub mod robot_dynamics;

@@ -16,7 +16,9 @@ pub enum ScenarioErrorKind {
     /// The file could not be read.
     #[error("cannot read file: {0}")]
     Io(#[from] std::io::Error),
-    /// The text is not valid TOML for the schema (unknown field, wrong type, ...).
+    /// The text is not valid TOML/JSON for the schema (unknown field, wrong
+    /// type, ...): position, the parser's message and a short excerpt of the
+    /// line ([`crate::parse_excerpt`]).
     #[error("{0}")]
     Parse(String),
     /// A field has an invalid value.

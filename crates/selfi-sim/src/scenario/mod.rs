@@ -9,7 +9,9 @@ mod validate;
 pub mod validate_helpers {
     pub use super::validate::{ROUTE_CLEARANCE, segment_cuboid, wall_segments};
 }
-pub use validate::BUILTIN_SCENARIOS;
+pub use validate::{
+    APPEARANCE_PERIOD_RANGE, BUILTIN_SCENARIOS, MAX_LIST_ENTRIES, MAX_PEDESTRIANS, MAX_POINTS,
+};
 
 pub use error::{ScenarioError, ScenarioErrorKind};
 pub use schema::{

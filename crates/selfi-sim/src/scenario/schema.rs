@@ -9,7 +9,10 @@ use serde::{Deserialize, Serialize};
 pub type Xy = [f32; 2];
 
 /// A whole building: static geometry, floor, markers, the robot's route and
-/// the pedestrians.
+/// the pedestrians. Each list holds at most
+/// [`MAX_LIST_ENTRIES`](crate::scenario::MAX_LIST_ENTRIES) entries and each
+/// polyline at most [`MAX_POINTS`](crate::scenario::MAX_POINTS) points
+/// (`10_000`), checked by [`Scenario::validate`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
@@ -251,7 +254,8 @@ pub enum PedestrianMode {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RepeatSpec {
-    /// Number of pedestrians in the stream, at least 1.
+    /// Number of pedestrians in the stream, `1..=10_000`; all streams of a
+    /// scenario together count at most [`MAX_PEDESTRIANS`](crate::scenario::MAX_PEDESTRIANS).
     pub count: u32,
     /// Time between spawns (s), > 0.
     pub interval: f32,
@@ -261,7 +265,8 @@ pub struct RepeatSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PedestrianSpec {
-    /// Waypoints, at least 2.
+    /// Waypoints, 2 to [`MAX_POINTS`](crate::scenario::MAX_POINTS), none
+    /// repeating the previous one.
     pub route: Vec<Xy>,
     /// Time of the (first) spawn after reset (default: `0.0` s).
     #[serde(default)]
@@ -306,7 +311,9 @@ pub struct Appearance {
     pub accent: [u8; 3],
     /// Pattern kind.
     pub pattern: PatternSpec,
-    /// Pattern period along the surface (m) (default: `1.5` m).
+    /// Pattern period along the surface (m), finite in `[0.2, 100]`
+    /// ([`APPEARANCE_PERIOD_RANGE`](crate::scenario::APPEARANCE_PERIOD_RANGE))
+    /// (default: `1.5` m).
     #[serde(default = "default_period")]
     pub period: f32,
 }

@@ -6,8 +6,10 @@ use parry2d::math::{Isometry, Point, Vector};
 use parry2d::query;
 use parry2d::shape::{Ball, Cuboid, Segment};
 
+use crate::parse_excerpt::{json_error_message, toml_error_message};
+
 use super::error::{ScenarioError, ScenarioErrorKind};
-use super::schema::{Scenario, ShapeSpec, WallSpec, Xy};
+use super::schema::{Appearance, Scenario, ShapeSpec, WallSpec, Xy};
 
 /// Built-in scenarios shipped with the project, `(name, TOML text)`.
 pub const BUILTIN_SCENARIOS: &[(&str, &str)] = &[
@@ -19,12 +21,31 @@ pub const BUILTIN_SCENARIOS: &[(&str, &str)] = &[
 /// Clearance a route must keep from walls, glass and furniture (m): the robot body radius.
 pub const ROUTE_CLEARANCE: f32 = 0.3;
 
+/// Most entries of each list of a scenario (`walls`, `glass`, `furniture`,
+/// `small_objects`, `floors`, `markers`, `pedestrians`): `10_000`, about 50
+/// times the largest built-in list. Sizes beyond it are refused by
+/// validation before anything is built or allocated from them.
+pub const MAX_LIST_ENTRIES: usize = 10_000;
+
+/// Most points of one polyline or polygon (a wall, a floor, the robot's route,
+/// a pedestrian route): `10_000`.
+pub const MAX_POINTS: usize = 10_000;
+
+/// Most pedestrians of a scenario, a stream (`repeat.count`) counting each of
+/// its members: `10_000` (the built-ins have 5–22; the crowd simulation is
+/// quadratic in this number).
+pub const MAX_PEDESTRIANS: u64 = 10_000;
+
+/// Range of an appearance's pattern `period` (m): `[0.2, 100]`. The renderer
+/// draws no pattern finer than 0.2 m.
+pub const APPEARANCE_PERIOD_RANGE: (f32, f32) = (0.2, 100.0);
+
 impl Scenario {
     /// Parse and validate a scenario from TOML text; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Self, ScenarioError> {
         let scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError {
             source_name: source.to_string(),
-            kind: ScenarioErrorKind::Parse(e.to_string()),
+            kind: ScenarioErrorKind::Parse(toml_error_message(text, &e)),
         })?;
         scenario.validate(source)?;
         Ok(scenario)
@@ -34,7 +55,7 @@ impl Scenario {
     pub fn from_json_str(text: &str, source: &str) -> Result<Self, ScenarioError> {
         let scenario: Scenario = serde_json::from_str(text).map_err(|e| ScenarioError {
             source_name: source.to_string(),
-            kind: ScenarioErrorKind::Parse(e.to_string()),
+            kind: ScenarioErrorKind::Parse(json_error_message(text, &e)),
         })?;
         scenario.validate(source)?;
         Ok(scenario)
@@ -114,6 +135,7 @@ impl Scenario {
         if self.name.trim().is_empty() {
             return bad("name".into(), "must not be empty".into());
         }
+        self.check_sizes(source)?;
         for (kind, list, default_thickness) in
             [("walls", &self.walls, 0.15), ("glass", &self.glass, 0.05)]
         {
@@ -145,6 +167,7 @@ impl Scenario {
                         );
                     }
                 }
+                check_appearance(source, &f, w.appearance.as_ref())?;
             }
         }
         for (i, fu) in self.furniture.iter().enumerate() {
@@ -157,6 +180,7 @@ impl Scenario {
                     format!("furniture is 0.4–1.0 m high (got {h})"),
                 );
             }
+            check_appearance(source, &f, fu.appearance.as_ref())?;
         }
         for (i, o) in self.small_objects.iter().enumerate() {
             let f = format!("small_objects[{i}]");
@@ -228,6 +252,17 @@ impl Scenario {
                 return bad(format!("{f}.route"), "needs at least 2 points".into());
             }
             check_points(source, &format!("{f}.route"), &p.route)?;
+            for (j, s) in p.route.windows(2).enumerate() {
+                if dist(s[0], s[1]) < 1e-3 {
+                    return bad(
+                        format!("{f}.route[{}]", j + 1),
+                        format!(
+                            "pedestrian {i}'s route repeats its previous point ({}, {})",
+                            s[1][0], s[1][1]
+                        ),
+                    );
+                }
+            }
             self.check_path_clear(source, &format!("{f}.route"), &p.route, 0.2)?;
             if !(p.spawn_time >= 0.0 && p.spawn_time.is_finite()) {
                 return bad(
@@ -259,6 +294,72 @@ impl Scenario {
                         format!("must be > 0 s (got {})", r.interval),
                     );
                 }
+            }
+        }
+        Ok(())
+    }
+
+    /// Refuse lists, polylines and pedestrian counts beyond their bounds
+    /// ([`MAX_LIST_ENTRIES`], [`MAX_POINTS`], [`MAX_PEDESTRIANS`]).
+    fn check_sizes(&self, source: &str) -> Result<(), ScenarioError> {
+        let too_many = |field: &str, n: usize, max: usize, what: &str| {
+            Err(ScenarioError::invalid(
+                source,
+                field,
+                format!("has {n} {what}, at most {max} are allowed"),
+            ))
+        };
+        let lists = [
+            ("walls", self.walls.len()),
+            ("glass", self.glass.len()),
+            ("furniture", self.furniture.len()),
+            ("small_objects", self.small_objects.len()),
+            ("floors", self.floors.len()),
+            ("markers", self.markers.len()),
+            ("pedestrians", self.pedestrians.len()),
+        ];
+        for (field, n) in lists {
+            if n > MAX_LIST_ENTRIES {
+                return too_many(field, n, MAX_LIST_ENTRIES, "entries");
+            }
+        }
+        let mut polylines: Vec<(String, usize)> = Vec::new();
+        for (kind, list) in [("walls", &self.walls), ("glass", &self.glass)] {
+            for (i, w) in list.iter().enumerate() {
+                polylines.push((format!("{kind}[{i}].points"), w.points.len()));
+            }
+        }
+        for (i, fl) in self.floors.iter().enumerate() {
+            polylines.push((format!("floors[{i}].polygon"), fl.polygon.len()));
+        }
+        polylines.push(("route.waypoints".into(), self.route.waypoints.len()));
+        for (i, p) in self.pedestrians.iter().enumerate() {
+            polylines.push((format!("pedestrians[{i}].route"), p.route.len()));
+        }
+        for (field, n) in polylines {
+            if n > MAX_POINTS {
+                return too_many(&field, n, MAX_POINTS, "points");
+            }
+        }
+        let mut total = 0u64;
+        for (i, p) in self.pedestrians.iter().enumerate() {
+            let count = p.repeat.map_or(1, |r| u64::from(r.count));
+            if count > MAX_PEDESTRIANS {
+                return Err(ScenarioError::invalid(
+                    source,
+                    format!("pedestrians[{i}].repeat.count"),
+                    format!("is {count}, at most {MAX_PEDESTRIANS} pedestrians are allowed"),
+                ));
+            }
+            total += count;
+            if total > MAX_PEDESTRIANS {
+                return Err(ScenarioError::invalid(
+                    source,
+                    format!("pedestrians[{i}]"),
+                    format!(
+                        "brings the pedestrians to {total} (a stream counts each member), at most {MAX_PEDESTRIANS} are allowed"
+                    ),
+                ));
             }
         }
         Ok(())
@@ -402,6 +503,24 @@ fn check_shape(source: &str, field: &str, s: &ShapeSpec) -> Result<(), ScenarioE
         }
     }
     Ok(())
+}
+
+/// Refuse an appearance whose `period` is not a finite length in
+/// [`APPEARANCE_PERIOD_RANGE`]; `field` is the owner (`walls[2]`).
+fn check_appearance(
+    source: &str,
+    field: &str,
+    appearance: Option<&Appearance>,
+) -> Result<(), ScenarioError> {
+    let (lo, hi) = APPEARANCE_PERIOD_RANGE;
+    match appearance {
+        Some(a) if !(a.period >= lo && a.period <= hi) => Err(ScenarioError::invalid(
+            source,
+            format!("{field}.appearance.period"),
+            format!("must be in [{lo}, {hi}] m (got {})", a.period),
+        )),
+        _ => Ok(()),
+    }
 }
 
 fn dist(a: Xy, b: Xy) -> f32 {

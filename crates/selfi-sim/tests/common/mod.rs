@@ -2,6 +2,7 @@
 
 #![allow(dead_code)]
 
+pub mod broken_scenario;
 pub mod route_geometry;
 
 use rand::{Rng, SeedableRng};
