@@ -8,7 +8,7 @@ use std::f32::consts::{PI, TAU};
 use nalgebra::Point2;
 use selfi_core::Pose2;
 
-use super::panorama::PedestrianAppearance;
+use super::pedestrian_appearance::PedestrianAppearance;
 use crate::world::{Collider, StaticWorld};
 
 /// Per-column candidate lists; reused between frames (no allocation once warm).

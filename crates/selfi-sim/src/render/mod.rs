@@ -5,11 +5,13 @@ mod camera;
 mod column_candidates;
 mod floor_column;
 mod panorama;
+mod pedestrian_appearance;
 mod ray_interval;
 mod surface;
 #[cfg(test)]
 pub(crate) mod test_scene;
 
 pub use camera::CameraConfig;
-pub use panorama::{PanoramaRenderer, PedestrianAppearance};
+pub use panorama::PanoramaRenderer;
+pub use pedestrian_appearance::PedestrianAppearance;
 pub(crate) use ray_interval::ray_interval;

@@ -15,6 +15,7 @@ use selfi_core::{CameraFrame, Pose2};
 use super::camera::CameraConfig;
 use super::column_candidates::ColumnCandidates;
 use super::floor_column::{FloorColumn, ceiling_color, floor_color, texture_fade};
+use super::pedestrian_appearance::PedestrianAppearance;
 use super::ray_interval::{ray_circle, ray_interval};
 use super::surface::{PEDESTRIAN_SHOULDER, Rgb, Shade, SurfaceColumn, mix, rgb, scale};
 use crate::world::{Collider, Obstacle, ObstacleKind, StaticWorld};
@@ -49,19 +50,6 @@ const MIN_CEILING_HEIGHT: f32 = 2.5;
 /// Fixed direction of the key light in the world frame (unit vector), so
 /// walls facing different directions differ in brightness.
 const KEY_LIGHT: [f32; 2] = [0.6, 0.8];
-
-/// How a pedestrian looks to the camera: an opaque cylinder.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PedestrianAppearance {
-    /// Centre in the world frame (m).
-    pub position: Point2<f32>,
-    /// Body radius (m).
-    pub radius: f32,
-    /// Height (m).
-    pub height: f32,
-    /// Shirt colour (sRGB); trousers, skin and hair are derived from it.
-    pub color: [u8; 3],
-}
 
 /// What a layer of a column is.
 #[derive(Debug, Clone, Copy)]
