@@ -23,6 +23,7 @@ use std::path::Path;
 
 use safetensors::SafeTensors;
 use selfi_eval::{AtomicFile, AtomicWriteError};
+use selfi_sim::parse_excerpt::{MESSAGE_CHARS, cap_message};
 
 use crate::chunk::{Chunk, Column, ColumnRef};
 use crate::dataset_error::DatasetError;
@@ -298,7 +299,7 @@ pub fn decode_chunk(
     let (header_len, metadata) =
         SafeTensors::read_metadata(bytes).map_err(|e| DatasetError::ChunkFormat {
             file: file.to_string(),
-            reason: e.to_string(),
+            reason: cap_message(&e.to_string(), MESSAGE_CHARS),
         })?;
     let data = &bytes[8 + header_len..];
 

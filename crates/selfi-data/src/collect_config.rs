@@ -20,7 +20,7 @@ use selfi_sim::sim_config::SimConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::dataset_error::DatasetError;
-use crate::dataset_format::CLOUD_CAPACITY;
+use crate::dataset_format::{CLOUD_CAPACITY, row_bytes};
 use crate::exploration::ExplorationConfig;
 
 /// Named size of a collection.
@@ -68,6 +68,14 @@ impl std::fmt::Display for CollectPreset {
     }
 }
 
+/// Most rows a collection may target: `10_000_000`, 926 h of robot time
+/// (18 times the `large` preset; about 250 GB at `H = 64`).
+pub const MAX_TARGET_STEPS: u64 = 10_000_000;
+
+/// Most bytes of one chunk, which the writer buffers in memory before
+/// writing it: 1 GiB (`chunk_steps` times the row size of the camera size).
+pub const MAX_CHUNK_BYTES: usize = 1 << 30;
+
 /// Everything a collection needs; see the module docs for the presets.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -77,12 +85,13 @@ pub struct CollectConfig {
     /// Seed of everything: buildings, pedestrians, sensor noise, exploration
     /// (default: `0`).
     pub seed: u64,
-    /// Rows to collect in total (default: `30_000`, 2.8 h of robot time). The
-    /// last episode is cut by its time limit so the dataset has exactly this
-    /// many rows.
+    /// Rows to collect in total (default: `30_000`, 2.8 h of robot time), at
+    /// most [`MAX_TARGET_STEPS`]. The last episode is cut by its time limit
+    /// so the dataset has exactly this many rows.
     pub target_steps: u64,
-    /// Rows per chunk file; at most this many are lost in a crash (default:
-    /// `1024`, about 30 MB at `H = 64`).
+    /// Rows per chunk file; at most this many are lost in a crash, and they
+    /// are held in memory until written (default: `1024`, about 30 MB at
+    /// `H = 64`); `1..=65_536` and at most [`MAX_CHUNK_BYTES`] per chunk.
     pub chunk_steps: usize,
     /// Simulator (default: CPU preset `H = 64`, `train` small objects).
     pub sim: SimConfig,
@@ -186,16 +195,32 @@ impl CollectConfig {
     /// Check every part; the error names the field.
     pub fn validate(&self) -> Result<(), DatasetError> {
         let field = |f: &str| format!("CollectConfig.{f}");
-        if self.target_steps == 0 || self.target_steps > i32::MAX as u64 {
+        if !(1..=MAX_TARGET_STEPS).contains(&self.target_steps) {
             return Err(DatasetError::config(
                 field("target_steps"),
-                format!("is {}, must be in 1..=2^31-1", self.target_steps),
+                format!(
+                    "is {}, must be in 1..={MAX_TARGET_STEPS}",
+                    self.target_steps
+                ),
             ));
         }
         if !(1..=65_536).contains(&self.chunk_steps) {
             return Err(DatasetError::config(
                 field("chunk_steps"),
                 format!("is {}, must be in 1..=65536", self.chunk_steps),
+            ));
+        }
+        let chunk_bytes = self.chunk_steps * row_bytes(self.camera_size());
+        if chunk_bytes > MAX_CHUNK_BYTES {
+            return Err(DatasetError::config(
+                field("chunk_steps"),
+                format!(
+                    "is {}: a chunk of that many rows at H = {} holds {} MiB in memory, at most {} MiB are allowed",
+                    self.chunk_steps,
+                    self.camera_size(),
+                    chunk_bytes >> 20,
+                    MAX_CHUNK_BYTES >> 20
+                ),
             ));
         }
         if self.building_attempts == 0 {
@@ -296,6 +321,31 @@ mod tests {
         c.chunk_steps = 0;
         let e = c.validate().unwrap_err();
         assert!(e.to_string().contains("chunk_steps"), "{e}");
+    }
+
+    #[test]
+    fn sizes_beyond_their_bounds_are_refused_naming_field_and_bound() {
+        let mut c = CollectConfig::preset(CollectPreset::Default);
+        c.target_steps = 1_000_000_000;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("CollectConfig.target_steps"), "{e}");
+        assert!(e.contains("10000000"), "{e}");
+        c.target_steps = MAX_TARGET_STEPS;
+        c.validate().expect("at the bound");
+
+        // 65,536 rows of 64 px frames are 1.6 GB of memory.
+        let mut c = CollectConfig::preset(CollectPreset::Default);
+        c.chunk_steps = 65_536;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("CollectConfig.chunk_steps"), "{e}");
+        assert!(e.contains("1024 MiB"), "{e}");
+        c.chunk_steps = 16_384;
+        c.validate().expect("400 MB chunks");
+
+        let mut c = CollectConfig::preset(CollectPreset::Default);
+        c.episode.laps = 1_000_000;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("episode.laps"), "{e}");
     }
 
     #[test]

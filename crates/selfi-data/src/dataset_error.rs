@@ -30,13 +30,14 @@ pub enum DatasetError {
         path: PathBuf,
     },
     /// The manifest is not valid JSON of the expected shape.
-    #[error("{}: invalid manifest: {source}", path.display())]
+    #[error("{}: invalid manifest: {message}", path.display())]
     ManifestJson {
         /// The manifest file.
         path: PathBuf,
-        /// The parse error.
-        #[source]
-        source: serde_json::Error,
+        /// The parse error: position, the parser's message and at most 200
+        /// characters of the line around the error
+        /// ([`selfi_sim::parse_excerpt`]), never the whole line.
+        message: String,
     },
     /// The manifest parses but is inconsistent.
     #[error("{}: invalid manifest: `{field}`: {reason}", path.display())]

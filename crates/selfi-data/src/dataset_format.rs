@@ -129,6 +129,15 @@ impl TensorSpec {
     }
 }
 
+/// Bytes of one row in memory and in a chunk file (all tensors, camera size
+/// `camera`): 30,035 bytes at `H = 64`, 103,763 at `H = 128`.
+pub fn row_bytes(camera: usize) -> usize {
+    TENSORS
+        .iter()
+        .map(|t| t.row_len(camera) * t.element.size())
+        .sum()
+}
+
 const fn f(n: usize) -> Dim {
     Dim::Fixed(n)
 }

@@ -3,9 +3,13 @@
 //! [`Dataset::open`] validates the manifest and checks that every listed
 //! chunk exists with its recorded size (cheap: a truncated chunk is found
 //! here, by name). [`Dataset::read_chunk`] reads one chunk and checks its
-//! checksum, structure, metadata, shapes and values; [`Dataset::verify`]
-//! reads them all and also checks that every episode's step indices run
-//! `0, 1, 2, ...` across chunks. Files the manifest does not list (temporary
+//! checksum, structure, metadata, shapes and values, and that the step
+//! indices of every episode in it are contiguous (starting at 0 where the
+//! episode starts, ending where the manifest says it ends);
+//! [`Dataset::chunks`] and [`Dataset::verify`] also check that every
+//! episode's step indices run `0, 1, 2, ...` across chunks. A checksum
+//! proves only that a file is the one the manifest lists, so a step gap
+//! under a valid (even a forged) checksum is still refused. Files the manifest does not list (temporary
 //! files of an interrupted write, a chunk written just before a crash) are
 //! ignored and listed in [`Dataset::ignored_files`].
 
@@ -122,12 +126,92 @@ impl Dataset {
                 ),
             });
         }
+        self.check_steps(index, &chunk)?;
         Ok(chunk)
     }
 
-    /// Every chunk in order.
+    /// Refuse chunk `index` when an episode's step indices are not
+    /// contiguous in it: a gap or a repeat between two of its rows, a first
+    /// row other than step 0 for an episode no earlier chunk holds, or a
+    /// last row other than the manifest's last step for an episode no later
+    /// chunk holds. Needs only this chunk and the manifest, so that a step
+    /// gap under a valid (or forged) checksum is found by every reader, not
+    /// only by [`Dataset::verify`].
+    fn check_steps(&self, index: usize, chunk: &Chunk) -> Result<(), DatasetError> {
+        let chunks = &self.manifest.chunks;
+        let entry = &chunks[index];
+        let held = |range: &[ChunkEntry], episode: u32| {
+            range.iter().any(|c| c.episodes.contains(&episode))
+        };
+        let gap = |row: usize, reason: String| DatasetError::ChunkValue {
+            file: entry.file.clone(),
+            tensor: "step".into(),
+            row,
+            reason,
+        };
+        // Episode -> (its last step so far in this chunk, that row).
+        let mut last: BTreeMap<u32, (i64, usize)> = BTreeMap::new();
+        for (row, (&episode, &step)) in chunk.episode.iter().zip(&chunk.step).enumerate() {
+            let (episode, step) = (episode as u32, i64::from(step));
+            match last.get(&episode) {
+                Some(&(previous, _)) if step != previous + 1 => {
+                    return Err(gap(
+                        row,
+                        if step > previous + 1 {
+                            format!(
+                                "episode {episode} jumps from step {previous} to step {step}: a gap of {} steps ({}..={} missing)",
+                                step - previous - 1,
+                                previous + 1,
+                                step - 1
+                            )
+                        } else {
+                            format!(
+                                "episode {episode} goes from step {previous} to step {step}, expected {}",
+                                previous + 1
+                            )
+                        },
+                    ));
+                }
+                None if step != 0 && !held(&chunks[..index], episode) => {
+                    return Err(gap(
+                        row,
+                        format!(
+                            "episode {episode} starts in this chunk at step {step}, expected 0: a gap of {step} steps"
+                        ),
+                    ));
+                }
+                _ => {}
+            }
+            last.insert(episode, (step, row));
+        }
+        for (&episode, &(step, row)) in &last {
+            let Some(listed) = self.manifest.episode(episode).map(|e| e.steps) else {
+                continue;
+            };
+            let ends_here = !held(&chunks[index + 1..], episode);
+            let expected_last = listed as i64 - 1;
+            if step > expected_last || (ends_here && step != expected_last) {
+                return Err(gap(
+                    row,
+                    format!(
+                        "episode {episode} ends in this chunk at step {step}, the manifest lists {listed} steps (last step {expected_last})"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Every chunk in order, each checked as by [`Dataset::read_chunk`] and
+    /// also checked to continue every episode's steps from the chunks
+    /// before it (a gap at a chunk boundary is an error naming the chunk).
     pub fn chunks(&self) -> impl Iterator<Item = Result<Chunk, DatasetError>> + '_ {
-        (0..self.chunk_count()).map(|i| self.read_chunk(i))
+        let mut cursor = StepCursor::default();
+        (0..self.chunk_count()).map(move |i| {
+            let chunk = self.read_chunk(i)?;
+            cursor.advance(&self.manifest.chunks[i].file, &chunk)?;
+            Ok(chunk)
+        })
     }
 
     /// Read every chunk; also check that each episode's steps run 0, 1, 2, ...
@@ -139,21 +223,10 @@ impl Dataset {
             steps: 0,
             bytes: 0,
         };
-        for (index, entry) in self.manifest.chunks.iter().enumerate() {
-            let chunk = self.read_chunk(index)?;
+        for (entry, chunk) in self.manifest.chunks.iter().zip(self.chunks()) {
+            let chunk = chunk?;
             for i in 0..chunk.len() {
                 let counts = next.entry(chunk.episode[i] as u32).or_insert((0, 0, 0));
-                if chunk.step[i] != counts.0 {
-                    return Err(DatasetError::ChunkValue {
-                        file: entry.file.clone(),
-                        tensor: "step".into(),
-                        row: i,
-                        reason: format!(
-                            "episode {} continues with step {}, expected {}",
-                            chunk.episode[i], chunk.step[i], counts.0
-                        ),
-                    });
-                }
                 counts.0 += 1;
                 counts.1 += u64::from(chunk.teleoperated[i]);
                 counts.2 += u64::from(chunk.intervention[i] != 0);
@@ -184,6 +257,47 @@ impl Dataset {
     /// Steps, robot hours, episodes, buildings, interventions.
     pub fn summary(&self) -> DatasetSummary {
         DatasetSummary::from_manifest(&self.manifest)
+    }
+}
+
+/// The next step of every episode met so far, while reading the chunks in
+/// order.
+#[derive(Debug, Default)]
+struct StepCursor {
+    next: BTreeMap<u32, i64>,
+}
+
+impl StepCursor {
+    /// Check that `chunk` (file `file`) continues every episode's steps
+    /// `0, 1, 2, ...` from the chunks before it, and move past it.
+    fn advance(&mut self, file: &str, chunk: &Chunk) -> Result<(), DatasetError> {
+        for (row, (&episode, &step)) in chunk.episode.iter().zip(&chunk.step).enumerate() {
+            let next = self.next.entry(episode as u32).or_insert(0);
+            let step = i64::from(step);
+            if step != *next {
+                let what = if step > *next {
+                    format!(
+                        "a gap of {} steps ({}..={} missing)",
+                        step - *next,
+                        *next,
+                        step - 1
+                    )
+                } else {
+                    "a repeated or earlier step".to_string()
+                };
+                return Err(DatasetError::ChunkValue {
+                    file: file.to_string(),
+                    tensor: "step".into(),
+                    row,
+                    reason: format!(
+                        "episode {episode} continues with step {step}, expected {}: {what}",
+                        *next
+                    ),
+                });
+            }
+            *next = step + 1;
+        }
+        Ok(())
     }
 }
 

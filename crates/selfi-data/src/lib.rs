@@ -26,12 +26,12 @@ pub mod manifest;
 pub mod step_recorder;
 
 pub use chunk::{Chunk, Column, ColumnRef};
-pub use collect_config::{CollectConfig, CollectPreset};
+pub use collect_config::{CollectConfig, CollectPreset, MAX_CHUNK_BYTES, MAX_TARGET_STEPS};
 pub use collector::{CollectPhase, CollectProgress, CollectReport, collect, dataset_header};
 pub use dataset_error::DatasetError;
 pub use dataset_format::{
     CLOUD_CAPACITY, FORMAT_NAME, FORMAT_VERSION, MANIFEST_FILE, PEDESTRIAN_CAPACITY, TENSORS,
-    TRACK_CAPACITY, TRACK_LENGTH, TensorSpec, chunk_file_name, tensor_spec,
+    TRACK_CAPACITY, TRACK_LENGTH, TensorSpec, chunk_file_name, row_bytes, tensor_spec,
 };
 pub use dataset_reader::{Dataset, VerifyReport};
 pub use dataset_step::{DatasetStep, GroundTruthRow, TrackRow};

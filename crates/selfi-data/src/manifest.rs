@@ -8,6 +8,7 @@
 
 use std::path::Path;
 
+use selfi_sim::parse_excerpt::{MESSAGE_CHARS, cap_message, json_error_message};
 use serde::{Deserialize, Serialize};
 
 use crate::dataset_error::DatasetError;
@@ -235,9 +236,9 @@ impl Manifest {
         // Check format and version first, so another file or a newer
         // version is refused with a message that says so.
         let probe: serde_json::Value =
-            serde_json::from_slice(&text).map_err(|source| DatasetError::ManifestJson {
+            serde_json::from_slice(&text).map_err(|e| DatasetError::ManifestJson {
                 path: path.to_path_buf(),
-                source,
+                message: json_error_message(&String::from_utf8_lossy(&text), &e),
             })?;
         let invalid = |field: &str, reason: String| DatasetError::ManifestInvalid {
             path: path.to_path_buf(),
@@ -249,7 +250,10 @@ impl Manifest {
             other => {
                 return Err(invalid(
                     "format",
-                    format!("is {other:?}, expected \"{FORMAT_NAME}\""),
+                    format!(
+                        "is {}, expected \"{FORMAT_NAME}\"",
+                        cap_message(&format!("{other:?}"), MESSAGE_CHARS)
+                    ),
                 ));
             }
         }
@@ -263,9 +267,9 @@ impl Manifest {
             }
         }
         let manifest: Manifest =
-            serde_json::from_value(probe).map_err(|source| DatasetError::ManifestJson {
+            serde_json::from_value(probe).map_err(|e| DatasetError::ManifestJson {
                 path: path.to_path_buf(),
-                source,
+                message: cap_message(&e.to_string(), MESSAGE_CHARS),
             })?;
         manifest.validate(path)?;
         Ok(manifest)
@@ -273,11 +277,10 @@ impl Manifest {
 
     /// Write atomically to `path`.
     pub fn save(&self, path: &Path) -> Result<(), DatasetError> {
-        let mut text =
-            serde_json::to_vec_pretty(self).map_err(|source| DatasetError::ManifestJson {
-                path: path.to_path_buf(),
-                source,
-            })?;
+        let mut text = serde_json::to_vec_pretty(self).map_err(|e| DatasetError::ManifestJson {
+            path: path.to_path_buf(),
+            message: cap_message(&e.to_string(), MESSAGE_CHARS),
+        })?;
         text.push(b'\n');
         selfi_eval::atomic_write(path, &text)?;
         Ok(())

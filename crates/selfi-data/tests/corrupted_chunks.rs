@@ -174,3 +174,96 @@ fn a_corrupted_manifest_is_named() {
     let err = Dataset::open(dir.path()).unwrap_err();
     assert!(err.to_string().contains("format"), "{err}");
 }
+
+/// Overwrite the `step` values of chunk `index` from `row` on with
+/// `first, first + 1, ...`, recording the forged file's CRC in the manifest.
+fn forge_steps(dir: &std::path::Path, index: usize, row: usize, first: i32) {
+    corrupt_consistently(dir, index, |b| {
+        let (n, meta) = safetensors::SafeTensors::read_metadata(b).unwrap();
+        let (start, end) = meta.info("step").unwrap().data_offsets;
+        let rows = (end - start) / 4;
+        for (k, r) in (row..rows).enumerate() {
+            let at = 8 + n + start + 4 * r;
+            b[at..at + 4].copy_from_slice(&(first + k as i32).to_le_bytes());
+        }
+    });
+}
+
+#[test]
+fn a_step_gap_under_a_forged_checksum_is_refused_naming_the_chunk_and_the_gap() {
+    // One episode of 12 steps in chunks of 4: chunk 1 holds steps 4..=7;
+    // forge it to 4, 5, 7, 8 with a valid checksum.
+    let dir = dataset("step-gap");
+    forge_steps(dir.path(), 1, 2, 7);
+    let ds = Dataset::open(dir.path()).unwrap();
+    ds.read_chunk(0).unwrap();
+    let err = ds.read_chunk(1).unwrap_err();
+    assert!(
+        matches!(&err, DatasetError::ChunkValue { file, tensor, row, .. }
+            if file == "chunk-000001.safetensors" && tensor == "step" && *row == 2),
+        "{err}"
+    );
+    let msg = err.to_string();
+    assert!(msg.contains("from step 5 to step 7"), "{msg}");
+    assert!(msg.contains("6..=6 missing"), "{msg}");
+    let err = ds.chunks().collect::<Result<Vec<_>, _>>().unwrap_err();
+    assert!(
+        err.to_string().contains("chunk-000001.safetensors"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_step_gap_at_a_chunk_boundary_is_refused_by_every_reader() {
+    // Chunk 1 forged to 5..=8: contiguous inside, but chunk 0 ends at 3.
+    let dir = dataset("boundary-gap");
+    forge_steps(dir.path(), 1, 0, 5);
+    let ds = Dataset::open(dir.path()).unwrap();
+    let err = ds.chunks().collect::<Result<Vec<_>, _>>().unwrap_err();
+    assert!(
+        matches!(&err, DatasetError::ChunkValue { file, tensor, row, .. }
+            if file == "chunk-000001.safetensors" && tensor == "step" && *row == 0),
+        "{err}"
+    );
+    assert!(err.to_string().contains("4..=4 missing"), "{err}");
+    assert!(ds.verify().is_err());
+
+    // The last chunk forged to 9..=12: it ends past the manifest's 12 steps.
+    let dir = dataset("end-gap");
+    forge_steps(dir.path(), 2, 0, 9);
+    let err = Dataset::open(dir.path())
+        .unwrap()
+        .read_chunk(2)
+        .unwrap_err();
+    assert!(
+        err.to_string().contains("chunk-000002.safetensors")
+            && err.to_string().contains("ends in this chunk at step 12"),
+        "{err}"
+    );
+
+    // The first chunk forged to 1..=4: an episode starts at step 0.
+    let dir = dataset("start-gap");
+    forge_steps(dir.path(), 0, 0, 1);
+    let err = Dataset::open(dir.path())
+        .unwrap()
+        .read_chunk(0)
+        .unwrap_err();
+    assert!(err.to_string().contains("expected 0"), "{err}");
+}
+
+#[test]
+fn a_manifest_with_a_huge_bad_line_is_not_quoted_whole() {
+    let dir = dataset("huge-manifest");
+    let path = dir.path().join("manifest.json");
+    let huge = "m".repeat(5_000_000);
+    for text in [
+        format!("{{\"format\": \"huron-sim\", \"version\": 1, \"dataset\": \"{huge}"),
+        format!("{{\"format\": \"{huge}\", \"version\": 1}}"),
+        format!("{{\"format\": \"huron-sim\", \"version\": 1, \"dataset\": \"{huge}\"}}"),
+    ] {
+        std::fs::write(&path, text).unwrap();
+        let msg = Dataset::open(dir.path()).unwrap_err().to_string();
+        assert!(msg.len() < 2_000, "{} bytes", msg.len());
+        assert!(msg.contains("manifest.json"), "{msg}");
+    }
+}

@@ -5,7 +5,8 @@
 //! (serde's `invalid type: string "..."`), so one error on a 100 MB line
 //! prints hundreds of megabytes. Every place that formats a file's parse
 //! error in the simulator, dataset and evaluation crates goes through
-//! [`toml_error_message`], [`json_error_message`] or [`cap_message`]: the
+//! [`toml_error_message`], [`json_error_message`],
+//! [`json_line_error_message`] or [`cap_message`]: the
 //! excerpt is at most [`EXCERPT_CHARS`] characters around the error position,
 //! the parser's message at most [`MESSAGE_CHARS`], each cut marked with `…`.
 
@@ -148,6 +149,30 @@ pub fn json_error_message(text: &str, error: &serde_json::Error) -> String {
     }
 }
 
+/// A JSON parse (or schema) error of one line `text` of a JSON Lines file,
+/// located by column only (the caller names the line), quoting at most
+/// [`EXCERPT_CHARS`] characters around it.
+pub fn json_line_error_message(text: &str, error: &serde_json::Error) -> String {
+    let full = error.to_string();
+    if error.line() == 0 {
+        return cap_message(&full, MESSAGE_CHARS);
+    }
+    let suffix = format!(" at line {} column {}", error.line(), error.column());
+    let message = full.strip_suffix(&suffix).unwrap_or(&full);
+    let at = text
+        .match_indices('\n')
+        .nth(error.line().saturating_sub(2))
+        .map_or(0, |(i, _)| if error.line() == 1 { 0 } else { i + 1 })
+        + error.column().saturating_sub(1);
+    let e = Excerpt::at(text, at, EXCERPT_CHARS);
+    format!(
+        "column {}: {}\n{}",
+        e.column,
+        cap_message(message.trim_end(), MESSAGE_CHARS),
+        e.render()
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -197,5 +222,15 @@ mod tests {
         let message = json_error_message(&text, &error);
         assert!(message.len() < 1_500, "{} bytes", message.len());
         assert!(message.contains("line 2"), "{message}");
+    }
+
+    #[test]
+    fn a_json_lines_error_is_located_by_column() {
+        let line = format!("{{\"step\": \"{}\"}}", "w".repeat(100_000));
+        let error =
+            serde_json::from_str::<std::collections::BTreeMap<String, u32>>(&line).unwrap_err();
+        let message = json_line_error_message(&line, &error);
+        assert!(message.starts_with("column "), "{message}");
+        assert!(message.len() < 1_500, "{} bytes", message.len());
     }
 }
