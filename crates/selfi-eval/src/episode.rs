@@ -39,13 +39,23 @@ use crate::teleoperator::{ScriptedTeleoperator, TeleopConfig};
 use crate::trajectory_log::{ContactFlags, LogKind, PlacedObject, PoseRecord, StepFlags};
 use crate::{StepRecord, TrajectoryHeader, TrajectoryWriter};
 
+/// Most laps of one episode: `1_000` (the paper drives 5 evaluation and 15
+/// training laps).
+pub const MAX_LAPS: usize = 1_000;
+
+/// Longest robot-time limit of one episode: `86_400.0` s, one day (12 times
+/// the paper's 2 hours; 259,200 control steps).
+pub const MAX_EPISODE_TIME: f32 = 86_400.0;
+
 /// How an episode runs.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EpisodeConfig {
-    /// Laps to drive (default: `5`, the paper's evaluation laps).
+    /// Laps to drive, `1..=`[`MAX_LAPS`] (default: `5`, the paper's
+    /// evaluation laps).
     pub laps: usize,
-    /// Robot-time limit (default: `7200.0` s, the paper's 2 hours).
+    /// Robot-time limit, in `(0, `[`MAX_EPISODE_TIME`]`]` s (default:
+    /// `7200.0` s, the paper's 2 hours).
     pub max_time: f32,
     /// Intervention triggers.
     pub intervention: InterventionConfig,
@@ -75,14 +85,15 @@ impl Default for EpisodeConfig {
 impl EpisodeConfig {
     /// Check every field; the error names the first offending one.
     pub fn validate(&self) -> Result<(), HarnessError> {
-        if self.laps == 0 {
-            return Err(HarnessError::Config(
-                "episode.laps: must be at least 1".into(),
-            ));
-        }
-        if !(self.max_time > 0.0 && self.max_time.is_finite()) {
+        if !(1..=MAX_LAPS).contains(&self.laps) {
             return Err(HarnessError::Config(format!(
-                "episode.max_time: must be > 0 s (got {})",
+                "episode.laps: must be in 1..={MAX_LAPS} (got {})",
+                self.laps
+            )));
+        }
+        if !(self.max_time > 0.0 && self.max_time <= MAX_EPISODE_TIME) {
+            return Err(HarnessError::Config(format!(
+                "episode.max_time: must be in (0, {MAX_EPISODE_TIME}] s (got {})",
                 self.max_time
             )));
         }

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::header::LogKind;
+use super::log_kind::LogKind;
 use crate::AtomicWriteError;
 
 /// What went wrong with a trajectory log. Every variant names the file;
@@ -49,15 +49,16 @@ pub enum TrajectoryLogError {
         supported: u32,
     },
     /// A line is not valid JSON or does not match the schema.
-    #[error("`{}` line {line}: {source}", path.display())]
+    #[error("`{}` line {line}: {message}", path.display())]
     Json {
         /// The log file.
         path: PathBuf,
         /// 1-based line number.
         line: usize,
-        /// The parse error (names the field).
-        #[source]
-        source: serde_json::Error,
+        /// The parse error (names the field): the column, the parser's
+        /// message and at most 200 characters of the line around the error
+        /// ([`selfi_sim::parse_excerpt`]), never the whole line.
+        message: String,
     },
     /// A line parsed but one of its values is invalid.
     #[error("`{}` line {line}: field `{field}`: {reason}", path.display())]

@@ -6,6 +6,7 @@ use nalgebra::Point2;
 use selfi_core::constants::{CONTROL_DT, FOOTPRINT_RADIUS, PEDESTRIAN_RADIUS, ROBOT_BODY_RADIUS};
 use serde::{Deserialize, Serialize};
 
+pub use super::log_kind::LogKind;
 use super::placed_object::PlacedObject;
 use super::record::{PoseRecord, RecordIssue};
 
@@ -19,25 +20,6 @@ pub const FORMAT_VERSION: u32 = 2;
 /// Oldest version this crate reads: a version-1 log has no
 /// `placed_objects`, and its world is rebuilt from the scenario and seed.
 pub const OLDEST_READABLE_VERSION: u32 = 1;
-
-/// What the records of a log are.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LogKind {
-    /// One [`super::StepRecord`] per control step of a robot run.
-    Robot,
-    /// One [`super::PedestrianFrame`] per control step of the run without the robot.
-    Counterfactual,
-}
-
-impl std::fmt::Display for LogKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            LogKind::Robot => "robot",
-            LogKind::Counterfactual => "counterfactual",
-        })
-    }
-}
 
 /// Which set of small obstacles was placed in the scene (the simulator's type).
 pub use selfi_sim::scenario::ObstacleSet;

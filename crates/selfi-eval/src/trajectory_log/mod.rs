@@ -87,6 +87,7 @@
 
 pub mod error;
 pub mod header;
+pub mod log_kind;
 pub mod placed_object;
 pub mod reader;
 pub mod record;
@@ -94,8 +95,9 @@ pub mod writer;
 
 pub use error::TrajectoryLogError;
 pub use header::{
-    FORMAT_NAME, FORMAT_VERSION, LogKind, OLDEST_READABLE_VERSION, ObstacleSet, TrajectoryHeader,
+    FORMAT_NAME, FORMAT_VERSION, OLDEST_READABLE_VERSION, ObstacleSet, TrajectoryHeader,
 };
+pub use log_kind::LogKind;
 pub use placed_object::{PlacedObject, PlacedObjectKind};
 pub use reader::{
     CounterfactualLog, RobotLog, TrajectoryLog, read_header, read_trajectory, read_trajectory_str,

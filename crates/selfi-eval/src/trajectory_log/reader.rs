@@ -2,6 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
+use selfi_sim::parse_excerpt::{MESSAGE_CHARS, cap_message, json_line_error_message};
+
 use super::error::TrajectoryLogError;
 use super::header::{FORMAT_NAME, FORMAT_VERSION, OLDEST_READABLE_VERSION, TrajectoryHeader};
 use super::record::{LogRecord, PedestrianFrame, StepRecord};
@@ -65,10 +67,10 @@ pub fn read_trajectory_str<R: LogRecord>(
                 "empty line inside the log".into(),
             ));
         }
-        let record: R = serde_json::from_str(raw).map_err(|source| TrajectoryLogError::Json {
+        let record: R = serde_json::from_str(raw).map_err(|e| TrajectoryLogError::Json {
             path: path.to_path_buf(),
             line,
-            source,
+            message: json_line_error_message(raw, &e),
         })?;
         record
             .validate()
@@ -107,16 +109,16 @@ fn parse_header(first: &str, path: &Path) -> Result<TrajectoryHeader, Trajectory
     if first.trim().is_empty() {
         return Err(TrajectoryLogError::MissingHeader { path: owned() });
     }
-    let json_err = |source| TrajectoryLogError::Json {
+    let json_err = |e| TrajectoryLogError::Json {
         path: owned(),
         line: 1,
-        source,
+        message: json_line_error_message(first, &e),
     };
     let value: serde_json::Value = serde_json::from_str(first).map_err(json_err)?;
     let format = value.get("format");
     if format.and_then(|f| f.as_str()) != Some(FORMAT_NAME) {
         let found = match format {
-            Some(f) => f.to_string(),
+            Some(f) => cap_message(&f.to_string(), MESSAGE_CHARS),
             None => "missing".to_owned(),
         };
         return Err(TrajectoryLogError::NotATrajectoryLog {
@@ -130,7 +132,10 @@ fn parse_header(first: &str, path: &Path) -> Result<TrajectoryHeader, Trajectory
         .and_then(|v| v.as_u64())
         .is_some_and(|v| readable.contains(&v))
     {
-        let found = version.map_or_else(|| "missing".to_owned(), |v| v.to_string());
+        let found = version.map_or_else(
+            || "missing".to_owned(),
+            |v| cap_message(&v.to_string(), MESSAGE_CHARS),
+        );
         return Err(TrajectoryLogError::UnsupportedVersion {
             path: owned(),
             found,

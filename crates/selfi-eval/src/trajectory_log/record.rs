@@ -5,7 +5,7 @@ use selfi_core::{Action, ContactKind, Events, GroundTruth, PedestrianState, Pose
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::header::LogKind;
+use super::log_kind::LogKind;
 pub use crate::intervention::InterventionTrigger;
 
 /// A record field that failed validation.

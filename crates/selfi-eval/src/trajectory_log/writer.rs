@@ -4,6 +4,7 @@ use std::io::Write;
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
+use selfi_sim::parse_excerpt::{MESSAGE_CHARS, cap_message};
 use serde::Serialize;
 
 use super::error::TrajectoryLogError;
@@ -114,7 +115,7 @@ impl<R: LogRecord> TrajectoryWriter<R> {
                 TrajectoryLogError::Json {
                     path: self.path.clone(),
                     line,
-                    source,
+                    message: cap_message(&source.to_string(), MESSAGE_CHARS),
                 }
             }
         })?;
