@@ -22,7 +22,11 @@
 //!
 //! The driven path of the first lap starts at the header's `start_pose`.
 //! With `include_teleoperated = false`, teleoperated records are left out of
-//! IDV, NCO, UFS, CP and CO (not of Int, the lap time or the path length).
+//! IDV, NCO, UFS, CP and CO (not of Int, the lap time, the path length, the
+//! minimum pedestrian distance, the jerk or the pedestrian disturbance). The
+//! rising edge of CP/CO compares with the previous record whatever drove it,
+//! so a contact that starts while teleoperated and lasts past the hand-back
+//! is not counted (see `docs/evaluation-metrics.md`).
 //! Int counts the triggers of the episode's intervention rule
 //! ([`crate::intervention`]): by default a static contact counts in CO but
 //! not in Int.
@@ -617,6 +621,49 @@ mod tests {
         };
         let b = lap_metrics(&log, &map(), 1.5, None, &all).unwrap()[1];
         assert_eq!((b.nco, b.co), (1.0, 2));
+    }
+
+    #[test]
+    fn a_contact_starting_while_teleoperated_and_outlasting_the_hand_back_counts_nowhere() {
+        // Lap 1 is records 4..8: a static contact starts on teleoperated
+        // record 5 and lasts, through teleoperated 6, to autonomous 7.
+        let mut log = hand_log(1.0);
+        for k in 5..8 {
+            log.records[k].contacts.static_obstacle = true;
+        }
+        log.records[5].teleoperated = true;
+        log.records[6].teleoperated = true;
+        let b = lap_metrics(&log, &map(), 1.5, None, &MetricsConfig::default()).unwrap()[1];
+        assert_eq!(b.co, 0, "no rising edge on an autonomous record");
+        let all = MetricsConfig {
+            include_teleoperated: true,
+            ..MetricsConfig::default()
+        };
+        let b = lap_metrics(&log, &map(), 1.5, None, &all).unwrap()[1];
+        assert_eq!(b.co, 1, "counted once where it began");
+    }
+
+    #[test]
+    fn min_distance_and_jerk_include_teleoperated_records() {
+        // Record 3 (lap 0) is the closest approach, 0.8 m; teleoperate it.
+        let mut log = hand_log(1.0);
+        log.records[3].teleoperated = true;
+        log.records[3].velocity = Action::new(0.0, 0.0);
+        let all = MetricsConfig {
+            include_teleoperated: true,
+            ..MetricsConfig::default()
+        };
+        let a = lap_metrics(&log, &map(), 1.5, None, &MetricsConfig::default()).unwrap();
+        let b = lap_metrics(&log, &map(), 1.5, None, &all).unwrap();
+        assert_relative_eq!(a[0].min_ped_dist.unwrap(), 0.8);
+        for lap in 0..2 {
+            assert_eq!(a[lap].min_ped_dist, b[lap].min_ped_dist);
+            assert_eq!(a[lap].jerk_linear, b[lap].jerk_linear);
+        }
+        assert!(
+            a[0].jerk_linear.unwrap() > 0.0,
+            "the teleoperated stop is in the jerk"
+        );
     }
 
     #[test]
