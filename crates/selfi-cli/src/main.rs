@@ -33,7 +33,81 @@ fn main() {
         cli::Command::Probe(a) => commands::probe::run(a),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", error_chain(&e));
         std::process::exit(1);
+    }
+}
+
+/// The error and its causes joined by `: `, leaving out a cause whose text
+/// the message before it already ends with (our error types print their
+/// source, e.g. an I/O error after the path, and also expose it as the
+/// source), and a repeated prefix such as `invalid configuration`.
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.ends_with(&text) {
+            continue;
+        }
+        let text = match out.rsplit(": ").next() {
+            Some(last) if !last.is_empty() => text
+                .strip_prefix(last)
+                .and_then(|rest| rest.strip_prefix(": "))
+                .map_or(text.clone(), str::to_owned),
+            _ => text,
+        };
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::error_chain;
+
+    /// Like the project's I/O errors: prints its source and exposes it.
+    #[derive(Debug)]
+    struct Io {
+        path: String,
+        source: std::io::Error,
+    }
+
+    impl std::fmt::Display for Io {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "{}: {}", self.path, self.source)
+        }
+    }
+
+    impl std::error::Error for Io {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.source)
+        }
+    }
+
+    #[test]
+    fn a_cause_already_printed_is_not_repeated() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file (os error 2)");
+        let e = anyhow::Error::new(Io {
+            path: "/x.safetensors".into(),
+            source: io,
+        })
+        .context("--controller checkpoint:/x.safetensors");
+        assert_eq!(
+            error_chain(&e),
+            "--controller checkpoint:/x.safetensors: /x.safetensors: No such file (os error 2)"
+        );
+    }
+
+    #[test]
+    fn a_repeated_prefix_is_said_once() {
+        let e = anyhow::anyhow!("invalid configuration: `seed`: must be finite")
+            .context("invalid configuration");
+        assert_eq!(
+            error_chain(&e),
+            "invalid configuration: `seed`: must be finite"
+        );
     }
 }

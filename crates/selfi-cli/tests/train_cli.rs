@@ -204,3 +204,45 @@ fn tiny_run_trains_evaluates_and_resumes_when_finished() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn eval_takes_the_camera_preset_from_the_checkpoint() {
+    let dir = tmp("eval-preset");
+    std::fs::create_dir_all(&dir).unwrap();
+    let init = dir.join("tiny.safetensors");
+    tiny_checkpoint(&init);
+    let out = dir.join("run");
+    let o = selfi()
+        .args(["eval", "--laps", "1", "--no-counterfactual", "--controller"])
+        .arg(format!("checkpoint:{}", init.display()))
+        .arg("--out")
+        .arg(&out)
+        .args(["--config"])
+        .arg({
+            let cfg = dir.join("short.toml");
+            std::fs::write(&cfg, "[episode]\nmax_time = 8.0\n").unwrap();
+            cfg
+        })
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("`tiny` camera preset"),
+        "{}",
+        stderr(&o)
+    );
+    let saved = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(saved.contains("size = 16"), "{saved}");
+    // An explicit, different preset is still refused, naming both sizes.
+    let o = selfi()
+        .args(["eval", "--laps", "1", "--preset", "cpu", "--controller"])
+        .arg(format!("checkpoint:{}", init.display()))
+        .arg("--out")
+        .arg(dir.join("refused"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("16x16"), "{}", stderr(&o));
+    assert!(!dir.join("refused").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

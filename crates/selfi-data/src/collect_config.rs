@@ -12,7 +12,8 @@
 
 use selfi_eval::EpisodeConfig;
 use selfi_nav::{
-    MapRecorderConfig, NavigationStackConfig, OnlineRewardConfig, SamplingPlannerConfig,
+    BumperMemoryConfig, MapRecorderConfig, NavigationStackConfig, OnlineRewardConfig,
+    SamplingPlannerConfig,
 };
 use selfi_sim::procedural::{Interval, ProceduralConfig};
 use selfi_sim::scenario::ObstacleSet;
@@ -173,7 +174,10 @@ impl CollectConfig {
             // it): the driver that made the shipped dataset, so `collect`
             // still writes it byte for byte.
             planner: SamplingPlannerConfig {
-                bumper_memory: None,
+                bumper_memory: BumperMemoryConfig {
+                    enabled: false,
+                    ..BumperMemoryConfig::default()
+                },
                 ..SamplingPlannerConfig::default()
             },
             exploration: ExplorationConfig::default(),

@@ -268,7 +268,24 @@ impl CheckpointWriter {
     }
 
     /// The safetensors bytes of the checkpoint.
+    ///
+    /// # Errors
+    ///
+    /// [`LearnError::NonFinite`] if a module tensor (a weight or a batch-norm
+    /// statistic; not the packed optimizer and counter words) holds NaN or an
+    /// infinity: non-finite weights are never saved.
     pub fn to_bytes(&self) -> Result<Vec<u8>, LearnError> {
+        if let Some(problem) = non_finite_modules(
+            self.tensors
+                .iter()
+                .filter(|(_, t)| t.param_id.is_some())
+                .map(|(n, t)| (n.as_str(), t.values.as_slice())),
+        ) {
+            return Err(LearnError::NonFinite {
+                what: format!("refusing to save {}", self.meta.describe()),
+                problem,
+            });
+        }
         let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = self
             .tensors
             .iter()
@@ -529,6 +546,18 @@ impl Checkpoint {
             problems: Vec::new(),
         };
         let module = module.map(&mut loader);
+        if let Some(problem) = non_finite_modules(loader.used.iter().filter_map(|name| {
+            self.tensors
+                .get(name)
+                .map(|t| (name.as_str(), t.values.as_slice()))
+        })) {
+            return Err(LearnError::CorruptCheckpoint {
+                path: self.path.clone(),
+                reason: format!(
+                    "{problem}: the run that wrote it diverged; use an earlier checkpoint"
+                ),
+            });
+        }
         let dotted = format!("{prefix}.");
         let mut problems = loader.problems;
         for name in self.tensors.keys() {
@@ -631,6 +660,37 @@ impl ModuleMapper for Loader<'_> {
     }
 }
 
+/// `None` if every value of every `(name, values)` is finite; otherwise which
+/// tensors hold NaN or infinities, and how many values (at most three named).
+fn non_finite_modules<'a>(
+    tensors: impl IntoIterator<Item = (&'a str, &'a [f32])>,
+) -> Option<String> {
+    let bad: Vec<(&str, usize)> = tensors
+        .into_iter()
+        .filter_map(|(name, values)| {
+            let n = values.iter().filter(|v| !v.is_finite()).count();
+            (n > 0).then_some((name, n))
+        })
+        .collect();
+    if bad.is_empty() {
+        return None;
+    }
+    let shown: Vec<String> = bad
+        .iter()
+        .take(3)
+        .map(|(name, n)| format!("`{name}` ({n} values)"))
+        .collect();
+    let more = if bad.len() > 3 {
+        format!(" and {} more tensor(s)", bad.len() - 3)
+    } else {
+        String::new()
+    };
+    Some(format!(
+        "non-finite weights (NaN or infinity) in {}{more}",
+        shown.join(", ")
+    ))
+}
+
 /// The tensors of safetensors `bytes` and their `__metadata__` (`None` if
 /// there is none); `corrupt` turns the reason an unreadable file gives into
 /// the caller's error (checkpoints, replay files).
@@ -638,11 +698,31 @@ pub(crate) fn parse_safetensors(
     bytes: &[u8],
     corrupt: impl Fn(String) -> LearnError,
 ) -> Result<(SafeTensors<'_>, Option<HashMap<String, String>>), LearnError> {
-    let (_, header) = SafeTensors::read_metadata(bytes)
-        .map_err(|e| corrupt(format!("not a readable safetensors file ({e})")))?;
-    let st = SafeTensors::deserialize(bytes)
-        .map_err(|e| corrupt(format!("not a readable safetensors file ({e})")))?;
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| corrupt(unreadable(&e)))?;
+    let st = SafeTensors::deserialize(bytes).map_err(|e| corrupt(unreadable(&e)))?;
     Ok((st, header.metadata().clone()))
+}
+
+/// Why safetensors could not read a file, in the user's terms (the crate's
+/// own messages name its internal types, e.g. `expected struct HashMetadata`).
+fn unreadable(e: &safetensors::SafeTensorError) -> String {
+    use safetensors::SafeTensorError as E;
+    let what = match e {
+        E::HeaderTooSmall | E::InvalidHeaderLength | E::MetadataIncompleteBuffer => {
+            "it is truncated or not a safetensors file".to_string()
+        }
+        E::HeaderTooLarge => "its header length is implausibly large".to_string(),
+        E::InvalidHeader(_) => "its header is not UTF-8 JSON (not a safetensors file?)".to_string(),
+        E::InvalidHeaderDeserialization(inner) => format!(
+            "its JSON header does not have the safetensors layout (tensors with `dtype`, `shape`, \
+             `data_offsets`, and an optional `__metadata__` of string values): {}",
+            inner
+                .to_string()
+                .replace("struct HashMetadata", "the header object")
+        ),
+        other => other.to_string(),
+    };
+    format!("not a readable safetensors file: {what}")
 }
 
 /// FNV-1a 64 over `name bytes, 0, data bytes` of each tensor, in name order

@@ -53,6 +53,14 @@ pub enum LearnError {
     /// An observation that does not fit the network input.
     #[error("invalid observation: {0}")]
     InvalidObservation(String),
+    /// Training produced NaN or infinite values where weights must be finite.
+    #[error("{what}: {problem}")]
+    NonFinite {
+        /// What was refused or stopped (e.g. `refusing to save ...`).
+        what: String,
+        /// Which values are not finite.
+        problem: String,
+    },
 }
 
 impl LearnError {

@@ -260,7 +260,17 @@ impl Policy {
 ///
 /// [`LearnError::CorruptCheckpoint`] if the header holds no valid policy.
 pub fn policy_config_of(checkpoint: &Checkpoint) -> Result<PolicyConfig, LearnError> {
-    let arch = &checkpoint.meta().architecture;
+    let meta = checkpoint.meta();
+    if meta.method == "pednet" || meta.architecture.get("pednet").is_some() {
+        return Err(LearnError::CheckpointMismatch {
+            path: checkpoint.path().to_path_buf(),
+            expected: "a policy (encoder + actor: `selfi pretrain --method sacson`, or the \
+                       `policy.safetensors` of `selfi train`)"
+                .into(),
+            found: "a PedNet (the pedestrian predictor of J: pass it as `--pednet`)".into(),
+        });
+    }
+    let arch = &meta.architecture;
     let value = arch.get("policy").unwrap_or(arch);
     let config: PolicyConfig =
         serde_json::from_value(value.clone()).map_err(|e| LearnError::CorruptCheckpoint {
@@ -273,10 +283,18 @@ pub fn policy_config_of(checkpoint: &Checkpoint) -> Result<PolicyConfig, LearnEr
             path: checkpoint.path().to_path_buf(),
             reason: format!("the recorded architecture is invalid: {e}"),
         })?;
-    if !checkpoint.has_group("encoder") || !checkpoint.has_group("actor") {
+    let missing: Vec<&str> = ["encoder", "actor"]
+        .into_iter()
+        .filter(|g| !checkpoint.has_group(g))
+        .collect();
+    if !missing.is_empty() {
+        let names: Vec<String> = missing.iter().map(|g| format!("`{g}.*`")).collect();
         return Err(LearnError::CorruptCheckpoint {
             path: checkpoint.path().to_path_buf(),
-            reason: "no `encoder.*` / `actor.*` tensors (not a policy checkpoint)".into(),
+            reason: format!(
+                "it has no {} tensors: a policy needs both an encoder and an actor",
+                names.join(" or ")
+            ),
         });
     }
     Ok(config)

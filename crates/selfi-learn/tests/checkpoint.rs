@@ -223,6 +223,57 @@ fn corrupted_files_give_clear_errors() {
 
     let missing = Checkpoint::read(&dir.join("nope.safetensors")).unwrap_err();
     assert!(matches!(missing, LearnError::Io { .. }), "{missing:?}");
+
+    // A header whose metadata is not a map of strings: said in the format's
+    // terms, not the safetensors crate's type names.
+    let header = br#"{"__metadata__": {"format": 3}}"#;
+    let mut odd = (header.len() as u64).to_le_bytes().to_vec();
+    odd.extend_from_slice(header);
+    let odd_path = dir.join("odd.safetensors");
+    std::fs::write(&odd_path, &odd).unwrap();
+    let err = Checkpoint::read(&odd_path).unwrap_err().to_string();
+    assert!(err.contains("safetensors layout"), "{err}");
+    assert!(!err.contains("HashMetadata"), "{err}");
+}
+
+#[test]
+fn a_pednet_or_an_encoder_alone_is_refused_as_a_policy_saying_what_it_is() {
+    let device = cpu_device();
+    let dir = temp_dir("not-a-policy");
+    let pednet = dir.join("pednet.safetensors");
+    let net = selfi_learn::pednet::PedNetConfig::default()
+        .init(&device, 4)
+        .unwrap();
+    selfi_learn::pretrain::save_pednet(
+        &pednet,
+        &net,
+        &selfi_learn::pednet::PedNetConfig::default(),
+        serde_json::Value::Null,
+        0,
+    )
+    .unwrap();
+    let err = Policy::load(&pednet, &device).unwrap_err().to_string();
+    assert!(err.contains("PedNet"), "{err}");
+    assert!(err.contains("--pednet"), "{err}");
+    assert!(!err.contains("unknown field"), "{err}");
+
+    // An encoder without its actor names the missing part.
+    let SavedPolicy { path, .. } = saved_policy("encoder-only", "p.safetensors");
+    let full = Checkpoint::read(&path).unwrap();
+    let mut writer = selfi_learn::CheckpointWriter::new(full.meta().clone());
+    for name in full.tensor_names() {
+        if name.starts_with("encoder.") {
+            let t = full.tensor(name).unwrap();
+            writer.add_tensor(name, t.shape.clone(), t.values.clone());
+        }
+    }
+    let encoder_only = dir.join("encoder-only.safetensors");
+    writer.write(&encoder_only).unwrap();
+    let err = Policy::load(&encoder_only, &device)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("no `actor.*` tensors"), "{err}");
+    assert!(!err.contains("encoder.*"), "{err}");
 }
 
 #[test]

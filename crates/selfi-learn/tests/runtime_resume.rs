@@ -229,6 +229,45 @@ fn resumed_run_is_bit_for_bit_the_uninterrupted_run() {
 }
 
 #[test]
+fn a_run_killed_before_its_first_checkpoint_is_started_again_with_resume() {
+    let dir = scratch("killed-early");
+    std::fs::create_dir_all(&dir).unwrap();
+    let init = dir.join("sacson.safetensors");
+    write_tiny_checkpoint(&init, 21);
+    let config = config();
+    let fresh = dir.join("fresh");
+    let full = run_online_training(&config, &paths(&init, &fresh, false), &mut |_| {}).unwrap();
+
+    // What `kill -9` leaves before the first checkpoint: the run's config
+    // and a half-written log.
+    let killed = dir.join("killed");
+    std::fs::create_dir_all(&killed).unwrap();
+    std::fs::copy(fresh.join("config.toml"), killed.join("config.toml")).unwrap();
+    std::fs::write(killed.join("trajectory.jsonl"), b"{\"header\": tru").unwrap();
+
+    // A plain rerun says what happened and what to do.
+    let err = run_online_training(&config, &paths(&init, &killed, false), &mut |_| {}).unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.contains("stopped before its first checkpoint"),
+        "{text}"
+    );
+    assert!(text.contains("--resume"), "{text}");
+    assert!(!text.starts_with("cannot resume"), "{text}");
+    // `--resume` starts it from the beginning: the same run as a fresh one.
+    let again = run_online_training(&config, &paths(&init, &killed, true), &mut |_| {}).unwrap();
+    assert_eq!(again.resumed_from, None);
+    assert_eq!(again.steps, full.steps);
+    assert_eq!(again.updates, full.updates);
+    assert_eq!(again.robot, full.robot);
+    assert_eq!(
+        read(&killed.join("updates.csv")),
+        read(&fresh.join("updates.csv"))
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn bad_inputs_are_refused_naming_them_and_write_nothing() {
     let dir = scratch("bad-inputs");
     std::fs::create_dir_all(&dir).unwrap();

@@ -37,6 +37,9 @@ use crate::error::{NavError, check};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BumperMemoryConfig {
+    /// Remember bumps and recover from them (default: `true`; `false` is the
+    /// planner as the paper describes it, which pushes on after a bump).
+    pub enabled: bool,
     /// How long a bump is remembered, in seconds of observation time
     /// (default: `30.0`).
     pub memory_s: f32,
@@ -59,6 +62,7 @@ pub struct BumperMemoryConfig {
 impl Default for BumperMemoryConfig {
     fn default() -> Self {
         Self {
+            enabled: true,
             memory_s: 30.0,
             distance: ROBOT_BODY_RADIUS + 0.03,
             half_width: ROBOT_BODY_RADIUS,

@@ -22,7 +22,7 @@
 //! when it costs least). Ties go to the earlier primitive in the list.
 //!
 //! **After a bump** (the project's addition, on by default, off with
-//! `bumper_memory = None`): the bumper's contact is remembered as virtual
+//! `bumper_memory.enabled = false`): the bumper's contact is remembered as virtual
 //! obstacle points that count towards `C_ob` at the body's radius, and while
 //! no driving primitive clears them the planner turns in place. See
 //! [`crate::bumper_memory`] for why and how.
@@ -74,9 +74,9 @@ pub struct SamplingPlannerConfig {
     /// paper's `*` baseline) (default: `true`).
     pub use_privileged_goal: bool,
     /// Remember bumps and turn in place away from them (default: on, with
-    /// [`BumperMemoryConfig::default`]; `None` is the planner as the paper
-    /// describes it, which pushes on after a bump).
-    pub bumper_memory: Option<BumperMemoryConfig>,
+    /// [`BumperMemoryConfig::default`]; `enabled = false` is the planner as
+    /// the paper describes it, which pushes on after a bump).
+    pub bumper_memory: BumperMemoryConfig,
 }
 
 impl Default for SamplingPlannerConfig {
@@ -89,7 +89,7 @@ impl Default for SamplingPlannerConfig {
             pedestrian_cost: 1000.0,
             pedestrian_radius: INTIMATE_DISTANCE,
             use_privileged_goal: true,
-            bumper_memory: Some(BumperMemoryConfig::default()),
+            bumper_memory: BumperMemoryConfig::default(),
         }
     }
 }
@@ -138,9 +138,7 @@ impl SamplingPlannerConfig {
         ] {
             check(ok, field, value, "must be a non-negative finite number")?;
         }
-        if let Some(memory) = &self.bumper_memory {
-            memory.validate()?;
-        }
+        self.bumper_memory.validate()?;
         Ok(())
     }
 }
@@ -177,7 +175,7 @@ pub struct SamplingPlanner<P = ConstantVelocity> {
     /// Each primitive with its virtual poses (constant, computed once).
     primitives: Vec<(Action, [Pose2; HORIZON])>,
     predictor: P,
-    /// Remembered bumps (empty unless `bumper_memory` is on).
+    /// Remembered bumps (empty unless `bumper_memory` is enabled).
     memory: BumperMemory,
     /// The side (`+1` left, `-1` right) of a turn-in-place recovery in
     /// progress; kept until a driving primitive is free, so the robot does not
@@ -235,7 +233,7 @@ impl<P: PedestrianPredictor> SamplingPlanner<P> {
     pub fn evaluate(&self, input: &ControlInput) -> Vec<PrimitiveEvaluation> {
         let goal = self.goal(input).translation.vector;
         let bumps = self.memory.in_robot_frame(&input.pose);
-        let bump_radius = self.config.bumper_memory.as_ref().map_or(0.0, |m| m.radius);
+        let bump_radius = self.config.bumper_memory.radius;
         self.primitives
             .iter()
             .map(|(action, poses)| {
@@ -314,9 +312,10 @@ impl<P: PedestrianPredictor> Controller for SamplingPlanner<P> {
     }
 
     fn act(&mut self, input: &ControlInput) -> Action {
-        let Some(memory) = self.config.bumper_memory.clone() else {
+        let memory = self.config.bumper_memory.clone();
+        if !memory.enabled {
             return self.plan(input).action;
-        };
+        }
         let obs = &input.observation;
         self.memory
             .update(&memory, obs.time, &input.pose, obs.events.collision);
@@ -565,7 +564,10 @@ mod tests {
         assert_eq!(p.act(&input), Action::new(0.0, -0.9));
 
         let mut paper = SamplingPlanner::new(SamplingPlannerConfig {
-            bumper_memory: None,
+            bumper_memory: BumperMemoryConfig {
+                enabled: false,
+                ..BumperMemoryConfig::default()
+            },
             ..SamplingPlannerConfig::default()
         })
         .unwrap();

@@ -8,6 +8,7 @@ use selfi_eval::{EvalConfig, EvalReport, run_evaluation};
 use selfi_nav::{Controller, SamplingPlanner};
 use selfi_sim::render::CameraConfig;
 use selfi_sim::scenario::Scenario;
+use selfi_sim::sim_config::SimConfig;
 
 use crate::cli::{EvalArgs, RunArgs};
 use crate::config_file::load_toml;
@@ -45,6 +46,32 @@ pub fn camera_preset(name: &str) -> Result<CameraConfig> {
         "paper" => CameraConfig::paper(),
         other => bail!("--preset: unknown preset `{other}` (expected tiny, cpu or paper)"),
     })
+}
+
+/// Without `--preset`, render frames at the size the policy in `checkpoint`
+/// takes (when a camera preset has it), and say so.
+pub fn match_camera_to_policy(sim: &mut SimConfig, checkpoint: &Path) -> Result<()> {
+    if !checkpoint.is_file() {
+        // Reported with its path by the run's input checks.
+        return Ok(());
+    }
+    let h = selfi_learn::Checkpoint::read(checkpoint)
+        .with_context(|| format!("{}", checkpoint.display()))?
+        .meta()
+        .input_size;
+    if h != sim.camera.size {
+        let preset = match h {
+            16 => "tiny",
+            64 => "cpu",
+            128 => "paper",
+            _ => return Ok(()),
+        };
+        eprintln!(
+            "note: the policy takes {h}x{h} frames: rendering with the `{preset}` camera preset"
+        );
+        *sim = sim.clone().with_camera(camera_preset(preset)?);
+    }
+    Ok(())
 }
 
 /// Build the controller named in the configuration.
@@ -164,6 +191,13 @@ pub fn run(args: EvalArgs) -> Result<()> {
     }
     if args.no_counterfactual {
         config.counterfactual = false;
+    }
+    if let (None, Some(path)) = (
+        &args.run.preset,
+        config.controller.strip_prefix("checkpoint:"),
+    ) {
+        match_camera_to_policy(&mut config.sim, Path::new(path))
+            .with_context(|| format!("--controller {}", config.controller))?;
     }
     evaluate(&config, &args.out, args.force)?;
     Ok(())

@@ -4,18 +4,15 @@
 //! [`OnlineConfig`], prints it, and runs
 //! [`selfi_learn::runtime::run_online_training`] with a progress bar.
 
-use std::path::Path;
-
 use crate::progress::{StepProgress, lap_position, laps_bar};
 use anyhow::{Context, Result};
 use selfi_eval::paper_table::{EXTRAS, TABLE_I, TableRow, render_markdown_table};
-use selfi_learn::Checkpoint;
 use selfi_learn::runtime::{
     OnlineConfig, OnlineMethod, OnlinePaths, OnlineProgress, OnlineReport, run_online_training,
 };
 
 use crate::cli::TrainArgs;
-use crate::commands::eval::camera_preset;
+use crate::commands::eval::{camera_preset, match_camera_to_policy};
 use crate::config_file::load_toml;
 
 /// The resolved configuration: `--config`, then the flags.
@@ -47,36 +44,10 @@ fn resolve(args: &TrainArgs) -> Result<OnlineConfig> {
     }
     match &args.preset {
         Some(p) => config.sim = config.sim.clone().with_camera(camera_preset(p)?),
-        None => match_camera_to_policy(&mut config, &args.init)?,
+        None => match_camera_to_policy(&mut config.sim, &args.init)?,
     }
     config.validate().context("invalid configuration")?;
     Ok(config)
-}
-
-/// Without `--preset`, render frames at the size the policy takes (when a
-/// camera preset has it).
-fn match_camera_to_policy(config: &mut OnlineConfig, init: &Path) -> Result<()> {
-    if !init.is_file() {
-        // Reported with its path by the run's input checks.
-        return Ok(());
-    }
-    let h = Checkpoint::read(init)
-        .with_context(|| format!("--init {}", init.display()))?
-        .meta()
-        .input_size;
-    if h != config.sim.camera.size {
-        let preset = match h {
-            16 => "tiny",
-            64 => "cpu",
-            128 => "paper",
-            _ => return Ok(()),
-        };
-        eprintln!(
-            "note: the policy takes {h}x{h} frames: rendering with the `{preset}` camera preset"
-        );
-        config.sim = config.sim.clone().with_camera(camera_preset(preset)?);
-    }
-    Ok(())
 }
 
 fn on_progress(bar: &mut StepProgress, p: OnlineProgress) {

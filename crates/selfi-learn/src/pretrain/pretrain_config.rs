@@ -208,6 +208,10 @@ pub struct PretrainConfig {
     pub checkpoint_every: u64,
     /// Append the mean loss of this many steps to `loss.csv` (default: `10`).
     pub log_every: u64,
+    /// Stop the run, with an error naming the step, after this many steps
+    /// whose loss was NaN or infinite (each such step is skipped, not
+    /// applied; default: `10`). Run control: a `--resume` may change it.
+    pub max_nonfinite_steps: u64,
     /// Robot-radius input of the actor `r_r` (default: `0.5` m, [`FOOTPRINT_RADIUS`]).
     pub robot_radius: f32,
     /// Hindsight goals.
@@ -243,6 +247,7 @@ impl Default for PretrainConfig {
             seed: 0,
             checkpoint_every: 500,
             log_every: 10,
+            max_nonfinite_steps: 10,
             robot_radius: FOOTPRINT_RADIUS,
             hindsight: HindsightConfig::default(),
             objective: SacsonObjectiveConfig::default(),
@@ -317,6 +322,11 @@ impl PretrainConfig {
             "must be at least 1",
         )?;
         positive("log_every", self.log_every >= 1, "must be at least 1")?;
+        positive(
+            "max_nonfinite_steps",
+            self.max_nonfinite_steps >= 1,
+            "must be at least 1",
+        )?;
         positive(
             "robot_radius",
             self.robot_radius.is_finite() && self.robot_radius > 0.0,

@@ -53,6 +53,33 @@ pub enum PretrainError {
         #[source]
         source: std::io::Error,
     },
+    /// One step's loss was NaN or infinite: the step was not applied (the
+    /// driver counts these and stops after `max_nonfinite_steps`).
+    #[error("step {step}: the {column} is {value}; the step was skipped")]
+    NonFiniteLoss {
+        /// The optimiser step (0-based).
+        step: u64,
+        /// Which loss (`loss`, `critic loss`, `actor loss`).
+        column: &'static str,
+        /// The value.
+        value: f32,
+    },
+    /// Too many steps had a non-finite loss: the run was stopped.
+    #[error(
+        "training diverged: {skipped} steps had a NaN or infinite loss (the last at step {step}; \
+         `max_nonfinite_steps` = {limit}); nothing non-finite was saved, the last good checkpoint \
+         is {checkpoint} (if any). Lower `learning_rate` (or `critic_learning_rate`) and start again"
+    )]
+    Diverged {
+        /// The step of the last non-finite loss (0-based).
+        step: u64,
+        /// Steps skipped in this process.
+        skipped: u64,
+        /// The configured limit.
+        limit: u64,
+        /// The checkpoint file of the run.
+        checkpoint: PathBuf,
+    },
     /// Drawing the loss figure failed.
     #[error("loss figure {path}: {reason}")]
     Figure {

@@ -179,11 +179,28 @@ fn run_policy(
             writer.write(&latest)?;
             log.write()
         };
+    let mut skipped = 0u64;
     for step in start..config.steps {
         let mut rng = step_rng(config.seed, step);
         let picks = sampler.draw(&mut rng, config.batch_size);
         let batch = host_batch(data, &picks, size, next_state);
-        let values = trainer.train_step(step, &batch, &mut rng)?;
+        let values = match trainer.train_step(step, &batch, &mut rng) {
+            Ok(values) => values,
+            Err(e @ PretrainError::NonFiniteLoss { .. }) => {
+                skipped += 1;
+                tracing::warn!("{e} ({skipped} so far)");
+                if skipped >= config.max_nonfinite_steps {
+                    return Err(PretrainError::Diverged {
+                        step,
+                        skipped,
+                        limit: config.max_nonfinite_steps,
+                        checkpoint: latest.clone(),
+                    });
+                }
+                vec![f32::NAN; trainer.columns().len()]
+            }
+            Err(e) => return Err(e),
+        };
         let last_loss = values[0];
         log.record(values);
         let done = step + 1;

@@ -132,6 +132,16 @@ impl SacsonTrainer {
     pub fn step_at(&mut self, step: u64, batch: &HostBatch) -> Result<Vec<f32>, PretrainError> {
         let lr = self.learning_rate * self.decay.scale(step, self.steps);
         self.step_scaled(batch, self.penalty_scale(step), lr)
+            .map_err(|e| match e {
+                PretrainError::NonFiniteLoss { column, value, .. } => {
+                    PretrainError::NonFiniteLoss {
+                        step,
+                        column,
+                        value,
+                    }
+                }
+                other => other,
+            })
     }
 
     fn step_scaled(
@@ -161,6 +171,14 @@ impl SacsonTrainer {
             mean(terms.pedestrian),
             mean(terms.regularization),
         ];
+        if !values[0].is_finite() {
+            // Not applied: the weights stay as they were (the caller counts it).
+            return Err(PretrainError::NonFiniteLoss {
+                step: 0,
+                column: "loss",
+                value: values[0],
+            });
+        }
         let grads = GradientsParams::from_grads(loss.backward(), &self.policy);
         self.policy = self
             .optimizer

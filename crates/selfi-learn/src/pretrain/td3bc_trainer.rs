@@ -218,6 +218,13 @@ impl Td3BcTrainer {
             .forward(feature, prev.clone(), action.clone());
         let critic_loss = (q1 - y.clone()).square().mean() + (q2 - y).square().mean();
         let critic_value = critic_loss.clone().into_scalar::<f32>();
+        if !critic_value.is_finite() {
+            return Err(PretrainError::NonFiniteLoss {
+                step,
+                column: "critic loss",
+                value: critic_value,
+            });
+        }
         let grads = GradientsParams::from_grads(critic_loss.backward(), &self.online);
         self.online =
             self.critic_optimizer
@@ -243,6 +250,14 @@ impl Td3BcTrainer {
             values[3] = bc.clone().into_scalar::<f32>();
             let actor_loss = q_mean.mul_scalar(-lambda) + bc;
             values[1] = actor_loss.clone().into_scalar::<f32>();
+            if !values[1].is_finite() {
+                // The critic step stands; the actor step and the targets wait.
+                return Err(PretrainError::NonFiniteLoss {
+                    step,
+                    column: "actor loss",
+                    value: values[1],
+                });
+            }
             let grads = GradientsParams::from_grads(actor_loss.backward(), &self.actor);
             self.actor =
                 self.actor_optimizer

@@ -125,6 +125,7 @@ pub fn resume_step(checkpoint: &Checkpoint, config: &PretrainConfig) -> Result<u
         if let Some(o) = v.as_object_mut() {
             o.remove("steps");
             o.remove("learning_rate_decay");
+            o.remove("max_nonfinite_steps");
         }
     }
     if let Some(field) = first_difference("config", &stored, &wanted) {

@@ -376,6 +376,20 @@ fn check_resumable(
 }
 
 /// Whether `dir` is missing or empty.
+/// Removes everything inside `dir` (best effort; `dir` itself stays).
+fn clear_dir(dir: &Path) {
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            let p = e.path();
+            let _ = if p.is_dir() {
+                std::fs::remove_dir_all(&p)
+            } else {
+                std::fs::remove_file(&p)
+            };
+        }
+    }
+}
+
 fn is_empty_dir(dir: &Path) -> Result<bool, RuntimeError> {
     match std::fs::read_dir(dir) {
         Ok(mut entries) => Ok(entries.next().is_none()),
@@ -399,22 +413,39 @@ pub fn run_online_training_with(
 ) -> Result<OnlineReport, RuntimeError> {
     let out = paths.out.as_path();
     let checkpoint_path = out.join(CHECKPOINT_FILE);
+    // A directory with the run's config but no checkpoint: a run that was
+    // killed (or lost power) before its first checkpoint.
+    let stopped_early = out.join(files::CONFIG).is_file() && !checkpoint_path.is_file();
     if paths.resume {
-        if !checkpoint_path.is_file() {
+        if stopped_early {
+            tracing::warn!(
+                "{} holds a run that stopped before its first checkpoint: starting it again from the beginning",
+                out.display()
+            );
+            clear_dir(out);
+        } else if !checkpoint_path.is_file() {
             return Err(RuntimeError::Resume(format!(
                 "{} holds no {CHECKPOINT_FILE} to resume from",
                 out.display()
             )));
         }
     } else if !is_empty_dir(out)? {
-        return Err(RuntimeError::Resume(format!(
-            "run directory {} exists and is not empty: pass --resume to continue it, or choose another --out",
-            out.display()
-        )));
+        return Err(RuntimeError::OutDirInUse(if stopped_early {
+            format!(
+                "run directory {} holds a run that stopped before its first checkpoint: pass --resume to start it again from the beginning (what it wrote is replaced), or choose another --out",
+                out.display()
+            )
+        } else {
+            format!(
+                "run directory {} exists and is not empty: pass --resume to continue its run, or choose another --out",
+                out.display()
+            )
+        }));
     }
+    let resume = paths.resume && !stopped_early;
     let run_config = run_json(config, paths);
     let mut inputs = load_inputs(config, paths, progress)?;
-    let resumed = if paths.resume {
+    let resumed = if resume {
         let state = read_run_checkpoint(out)?;
         check_resumable(&state.config, &run_config)?;
         inputs.method.load(&state.checkpoint)?;
@@ -428,20 +459,11 @@ pub fn run_online_training_with(
     let result = run_loaded(
         config, paths, control, progress, inputs, resumed, run_config,
     );
-    if result.is_err() && !paths.resume && !checkpoint_path.exists() {
+    if result.is_err() && !resume && !checkpoint_path.exists() {
         // Failed before its first checkpoint: leave the directory as it was
         // (missing or empty), so the same command can simply be rerun.
         if existed {
-            if let Ok(entries) = std::fs::read_dir(out) {
-                for e in entries.flatten() {
-                    let p = e.path();
-                    let _ = if p.is_dir() {
-                        std::fs::remove_dir_all(&p)
-                    } else {
-                        std::fs::remove_file(&p)
-                    };
-                }
-            }
+            clear_dir(out);
         } else {
             let _ = std::fs::remove_dir_all(out);
         }

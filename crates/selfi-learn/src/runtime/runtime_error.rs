@@ -44,9 +44,12 @@ pub enum RuntimeError {
         /// How long the learner waited (s).
         seconds: f32,
     },
-    /// A run directory that cannot be resumed (or must not be overwritten).
+    /// `--resume` was asked for, but the run directory cannot be continued.
     #[error("cannot resume: {0}")]
     Resume(String),
+    /// A fresh run was asked for in a directory that is in use.
+    #[error("{0}")]
+    OutDirInUse(String),
     /// Networks, checkpoints, methods.
     #[error(transparent)]
     Learn(#[from] LearnError),
