@@ -5,7 +5,8 @@ Usage:
   online_grid.py run --out DIR --scenario env1 --seeds 0 1 2 \\
       --init POLICY --pednet PEDNET --data DATA [--laps 15] [--eval-laps 5] \\
       [--jobs 2] [--selfi target/release/selfi] CELL [CELL ...]
-  online_grid.py report DIR [DIR ...] [--out TABLE_DIR]
+  online_grid.py report [DIR ...] [--saved SEEDS.csv ...] [--reference CELL]
+      [--out TABLE_DIR]
 
 A CELL is `NAME=METHOD[:CONFIG.toml]`: `selfi=selfi`, `ft=sacson-ft`,
 `ft-matched=sacson-ft-matched`, `no-prev=selfi:grids/ablations/no_previous_action.toml`, `NAME=eval` for the
@@ -26,7 +27,13 @@ the first DIR):
   seeds), static contacts by kind from `scripts/autonomy.py`, and the
   interventions per training lap;
 - `curves.svg`: interventions per training lap, mean and a band of one
-  standard deviation over seeds, one line per cell (the paper's Fig. 5).
+  standard deviation over seeds, one line per cell (the paper's Fig. 5);
+- `seeds.csv`: one row per cell and seed (the per-seed means and the
+  training curve), small enough to commit: `--saved seeds.csv` reads it back
+  in place of run directories, so a table survives the runs being deleted
+  (a cell and seed found in both is taken from the run directory);
+- with `--reference CELL`: each other cell minus CELL, paired by seed (only
+  the seeds both have), mean and Student 95 % CI of the differences.
 
 Standard library only (Python >= 3.11).
 """
@@ -185,8 +192,9 @@ def seed_means(run_dir):
     return means, curve
 
 
-def collect(dirs):
-    """{cell: {"seeds": [...], "means": [dict], "curves": [list]}} over the grid dirs."""
+def collect(dirs, saved=()):
+    """{cell: {"seeds": [...], "means": [dict], "curves": [list]}} over the grid dirs
+    and saved `seeds.csv` files."""
     cells = {}
     for d in map(Path, dirs):
         for cell in sorted(p for p in d.iterdir() if p.is_dir()):
@@ -197,9 +205,65 @@ def collect(dirs):
                 entry = cells.setdefault(cell.name, {"seeds": [], "means": [], "curves": []})
                 entry["seeds"].append(run.name)
                 entry["means"].append(means)
-                if curve:
-                    entry["curves"].append(curve)
+                entry["curves"].append(curve)
+    for path in saved:
+        for row in lap_rows(path):
+            entry = cells.setdefault(row["cell"], {"seeds": [], "means": [], "curves": []})
+            if row["seed"] in entry["seeds"]:
+                continue
+            entry["seeds"].append(row["seed"])
+            entry["means"].append({k: number(v) for k, v in row.items()
+                                   if k not in ("cell", "seed", "curve")})
+            curve = row.get("curve") or ""
+            entry["curves"].append([float(v) for v in curve.split()] or None)
+    for entry in cells.values():
+        order = sorted(range(len(entry["seeds"])), key=lambda i: seed_number(entry["seeds"][i]))
+        for key in ("seeds", "means", "curves"):
+            entry[key] = [entry[key][i] for i in order]
     return cells
+
+
+def seed_number(name):
+    return int(name[1:]) if name[1:].isdigit() else name
+
+
+def curves(entry):
+    return [c for c in entry["curves"] if c]
+
+
+def write_seeds_csv(cells, columns, path):
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=["cell", "seed"] + columns + ["curve"])
+        writer.writeheader()
+        for name, entry in cells.items():
+            for seed, means, curve in zip(entry["seeds"], entry["means"], entry["curves"]):
+                row = {"cell": name, "seed": seed,
+                       "curve": " ".join(f"{v:g}" for v in curve) if curve else ""}
+                row.update({m: ("" if means.get(m) is None else f"{means[m]:.6g}")
+                            for m in columns})
+                writer.writerow(row)
+
+
+def paired_lines(cells, reference, columns, digits):
+    """Each cell minus `reference`, paired by seed."""
+    if reference not in cells:
+        raise SystemExit(f"--reference {reference}: no such cell (have {', '.join(cells)})")
+    ref = dict(zip(cells[reference]["seeds"], cells[reference]["means"]))
+    lines = ["", f"Paired by seed, each cell minus {reference} (mean ± Student 95 % CI of the "
+             "per-seed differences; n = seeds both cells have):", "",
+             "| cell | n | " + " | ".join(columns) + " |", "|---|---|" + "---|" * len(columns)]
+    for name, entry in cells.items():
+        if name == reference:
+            continue
+        pairs = [(m, ref[s]) for s, m in zip(entry["seeds"], entry["means"]) if s in ref]
+        if not pairs:
+            continue
+        text = []
+        for c in columns:
+            diffs = [a[c] - b[c] for a, b in pairs if a.get(c) is not None and b.get(c) is not None]
+            text.append(fmt(*ci95(diffs), digits[c]) if diffs else "–")
+        lines.append(f"| {name} | {len(pairs)} | " + " | ".join(text) + " |")
+    return lines
 
 
 def fmt(mean, half, digits):
@@ -208,10 +272,11 @@ def fmt(mean, half, digits):
     return f"{mean:.{digits}f}" + ("" if half is None else f" ± {half:.{digits}f}")
 
 
-def write_report(cells, out):
+def write_report(cells, out, reference=None):
     out.mkdir(parents=True, exist_ok=True)
     columns = METRICS + [f"CO_{k}" for k in KINDS] + [f"Int_{c}" for c in CAUSES]
     digits = {m: (2 if m in ("SPL", "STL", "driven_share") else 1) for m in columns}
+    write_seeds_csv(cells, columns, out / "seeds.csv")
     lines = ["| cell | seeds | " + " | ".join(columns) + " |",
              "|---|---|" + "---|" * len(columns)]
     rows = []
@@ -227,13 +292,15 @@ def write_report(cells, out):
     lines.append("Mean over seeds ± half-width of Student's 95 % interval (each seed: the mean "
                  "of its evaluation laps). CO_kind: static contacts per lap by what was hit; "
                  "Int_cause: interventions per lap by trigger.")
+    if reference:
+        lines += paired_lines(cells, reference, columns, digits)
     lines.append("")
     lines.append("Interventions per training lap (mean over seeds):")
     lines.append("")
     for name, entry in cells.items():
-        if entry["curves"]:
-            n = min(len(c) for c in entry["curves"])
-            mean = [statistics.fmean(c[i] for c in entry["curves"]) for i in range(n)]
+        if curves(entry):
+            n = min(len(c) for c in curves(entry))
+            mean = [statistics.fmean(c[i] for c in curves(entry)) for i in range(n)]
             lines.append(f"- {name}: " + " ".join(f"{v:.1f}" for v in mean))
     (out / "table.md").write_text("\n".join(lines) + "\n")
     with open(out / "table.csv", "w", newline="") as f:
@@ -248,13 +315,14 @@ def curves_svg(cells):
     """Interventions per training lap: mean line and a +-1 std band per cell."""
     series = []
     for name, entry in cells.items():
-        if not entry["curves"]:
+        runs = curves(entry)
+        if not runs:
             continue
-        n = min(len(c) for c in entry["curves"])
-        mean = [statistics.fmean(c[i] for c in entry["curves"]) for i in range(n)]
-        std = [statistics.stdev([c[i] for c in entry["curves"]]) if len(entry["curves"]) > 1
-               else 0.0 for i in range(n)]
-        series.append((name, mean, std, len(entry["curves"])))
+        n = min(len(c) for c in runs)
+        mean = [statistics.fmean(c[i] for c in runs) for i in range(n)]
+        std = [statistics.stdev([c[i] for c in runs]) if len(runs) > 1 else 0.0
+               for i in range(n)]
+        series.append((name, mean, std, len(runs)))
     w, h, left, bottom, top, right = 820, 420, 60, 50, 40, 230
     laps = max((len(s[1]) for s in series), default=1)
     ymax = max((m + s for _, mean, std, _ in series for m, s in zip(mean, std)), default=1.0)
@@ -309,17 +377,23 @@ def main(argv):
     run.add_argument("--selfi", default=str(HERE.parent / "target" / "release" / "selfi"))
     run.add_argument("cells", nargs="+")
     report = sub.add_parser("report")
-    report.add_argument("dirs", nargs="+")
+    report.add_argument("dirs", nargs="*")
+    report.add_argument("--saved", nargs="+", default=[], metavar="SEEDS_CSV")
+    report.add_argument("--reference")
     report.add_argument("--out")
     args = parser.parse_args(argv)
     if args.command == "run":
         if not Path(args.selfi).is_file():
             raise SystemExit(f"--selfi {args.selfi}: no such binary (cargo build --release -p selfi)")
         return run_grid(args)
-    cells = collect(args.dirs)
+    if not args.dirs and not args.saved:
+        raise SystemExit("report: give run directories, --saved seeds.csv files, or both")
+    if not args.out and not args.dirs:
+        raise SystemExit("report: --out is needed when only --saved files are given")
+    cells = collect(args.dirs, args.saved)
     if not cells:
         raise SystemExit(f"no finished runs under {' '.join(args.dirs)}")
-    write_report(cells, Path(args.out or args.dirs[0]))
+    write_report(cells, Path(args.out or args.dirs[0]), args.reference)
     return 0
 
 

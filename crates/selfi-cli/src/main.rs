@@ -41,8 +41,43 @@ fn main() {
 /// The error and its causes joined by `: `, leaving out a cause whose text
 /// the message before it already ends with (our error types print their
 /// source, e.g. an I/O error after the path, and also expose it as the
-/// source), and a repeated prefix such as `invalid configuration`.
+/// source), a repeated prefix such as `invalid configuration`, and the
+/// `invalid ... config` labels that each layer adds after the first one
+/// (`invalid configuration (...): invalid online config: invalid config:
+/// x` reads `invalid configuration (...): x`).
 fn error_chain(e: &anyhow::Error) -> String {
+    collapse_config_labels(&chain_text(e))
+}
+
+/// Whether `segment` is only a label like `invalid config`, `invalid online
+/// config` or `invalid configuration (config file ...)`.
+fn is_config_label(segment: &str) -> bool {
+    let Some(rest) = segment.strip_prefix("invalid ") else {
+        return false;
+    };
+    let words = rest.split_once(" (").map_or(rest, |(w, _)| w);
+    let mut last = "";
+    for w in words.split(' ') {
+        if !matches!(w, "online" | "pretrain" | "config" | "configuration") {
+            return false;
+        }
+        last = w;
+    }
+    matches!(last, "config" | "configuration")
+}
+
+fn collapse_config_labels(text: &str) -> String {
+    let mut kept: Vec<&str> = Vec::new();
+    for segment in text.split(": ") {
+        if is_config_label(segment) && kept.last().is_some_and(|s| is_config_label(s)) {
+            continue;
+        }
+        kept.push(segment);
+    }
+    kept.join(": ")
+}
+
+fn chain_text(e: &anyhow::Error) -> String {
     let mut out = String::new();
     for cause in e.chain() {
         let text = cause.to_string();
@@ -99,6 +134,21 @@ mod tests {
             error_chain(&e),
             "--controller checkpoint:/x.safetensors: /x.safetensors: No such file (os error 2)"
         );
+    }
+
+    #[test]
+    fn layered_config_labels_are_said_once() {
+        let e = anyhow::anyhow!("invalid config: selfi.critic_learning_rate is -1")
+            .context("invalid online config")
+            .context("invalid configuration (config file t.toml with the command-line flags)");
+        assert_eq!(
+            error_chain(&e),
+            "invalid configuration (config file t.toml with the command-line flags): \
+             selfi.critic_learning_rate is -1"
+        );
+        // A label inside the message proper is left alone.
+        let e = anyhow::anyhow!("field `x`: invalid config").context("reading a.toml");
+        assert_eq!(error_chain(&e), "reading a.toml: field `x`: invalid config");
     }
 
     #[test]

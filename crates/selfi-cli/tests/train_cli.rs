@@ -246,3 +246,90 @@ fn eval_takes_the_camera_preset_from_the_checkpoint() {
     assert!(!dir.join("refused").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn ctrl_c_during_train_checkpoints_exits_130_and_resumes() {
+    let dir = tmp("sigint");
+    let init = dir.join("sacson.safetensors");
+    tiny_checkpoint(&init);
+    let cfg = dir.join("long.toml");
+    // Long enough that the signal lands mid-run.
+    std::fs::write(
+        &cfg,
+        TINY_RUN.replace("max_time = 20.0", "max_time = 600.0"),
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let command = |extra: &[&str]| {
+        let mut c = selfi();
+        c.args([
+            "train",
+            "--scenario",
+            "env1",
+            "--method",
+            "selfi",
+            "--seed",
+            "1",
+        ])
+        .args(["--eval-laps", "1", "--no-counterfactual", "--init"])
+        .arg(&init)
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .args(extra);
+        c
+    };
+    let mut child = command(&[])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Signal once the progress (plain lines on a pipe) shows the robot
+    // driving with the learner updating: mid-run, long before its end.
+    let (lines_tx, lines_rx) = std::sync::mpsc::channel::<String>();
+    let pipe = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        use std::io::BufRead;
+        let mut all = String::new();
+        for line in std::io::BufReader::new(pipe).lines().map_while(Result::ok) {
+            all.push_str(&line);
+            all.push('\n');
+            let _ = lines_tx.send(line);
+        }
+        all
+    });
+    let started = std::time::Instant::now();
+    loop {
+        let line = lines_rx
+            .recv_timeout(std::time::Duration::from_secs(300))
+            .expect("the run printed no progress");
+        if line.contains("training lap") && !line.contains(" 0 updates") {
+            break;
+        }
+        assert!(started.elapsed().as_secs() < 300, "the run never started");
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    let err = reader.join().unwrap();
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted: robot step"), "{err}");
+    assert!(err.contains("--resume"), "{err}");
+    assert!(out.join("checkpoint.safetensors").is_file());
+    let state = selfi_learn::runtime::read_run_checkpoint(&out).unwrap();
+    assert!(state.robot.steps > 12, "{}", state.robot.steps);
+    assert!(!state.robot.finished);
+
+    let resumed = command(&["--resume"]).output().unwrap();
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let text = String::from_utf8_lossy(&resumed.stdout).into_owned();
+    assert!(
+        text.contains(&format!("resumed from robot step {}", state.robot.steps)),
+        "{text}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -245,24 +245,29 @@ impl Manifest {
             field: field.to_string(),
             reason,
         };
-        match probe.get("format").and_then(|f| f.as_str()) {
-            Some(FORMAT_NAME) => {}
-            other => {
-                return Err(invalid(
-                    "format",
-                    format!(
-                        "is {}, expected \"{FORMAT_NAME}\"",
-                        cap_message(&format!("{other:?}"), MESSAGE_CHARS)
-                    ),
-                ));
-            }
+        // Both report the value as the file has it (`2`, `"x"`, missing),
+        // never Rust's `Some(2)`.
+        let found = |key: &str| {
+            probe.get(key).map_or_else(
+                || "missing".to_string(),
+                |v| cap_message(&v.to_string(), MESSAGE_CHARS),
+            )
+        };
+        if probe.get("format").and_then(|f| f.as_str()) != Some(FORMAT_NAME) {
+            return Err(invalid(
+                "format",
+                format!("is {}, expected \"{FORMAT_NAME}\"", found("format")),
+            ));
         }
-        match probe.get("version").and_then(|v| v.as_u64()) {
-            Some(v) if v == u64::from(FORMAT_VERSION) => {}
-            other => {
+        match probe.get("version") {
+            Some(v) if v.as_u64() == Some(u64::from(FORMAT_VERSION)) => {}
+            _ => {
                 return Err(invalid(
                     "version",
-                    format!("is {other:?}, this reader reads version {FORMAT_VERSION}"),
+                    format!(
+                        "is {}, this reader reads version {FORMAT_VERSION}",
+                        found("version")
+                    ),
                 ));
             }
         }

@@ -168,11 +168,22 @@ fn a_corrupted_manifest_is_named() {
     assert!(matches!(err, DatasetError::ManifestJson { .. }), "{err}");
     assert!(err.to_string().contains("manifest.json"), "{err}");
     std::fs::write(&path, b"{\"format\": \"huron-sim\", \"version\": 2}").unwrap();
-    let err = Dataset::open(dir.path()).unwrap_err();
-    assert!(err.to_string().contains("version"), "{err}");
+    let err = Dataset::open(dir.path()).unwrap_err().to_string();
+    // The value as written in the file, not Rust's `Some(2)`.
+    assert!(
+        err.contains("`version`") || err.contains("version"),
+        "{err}"
+    );
+    assert!(err.contains("is 2,"), "{err}");
+    assert!(!err.contains("Some("), "{err}");
+    std::fs::write(&path, b"{\"format\": \"huron-sim\"}").unwrap();
+    let err = Dataset::open(dir.path()).unwrap_err().to_string();
+    assert!(err.contains("is missing"), "{err}");
+    assert!(!err.contains("None"), "{err}");
     std::fs::write(&path, b"{\"format\": \"something-else\", \"version\": 1}").unwrap();
-    let err = Dataset::open(dir.path()).unwrap_err();
-    assert!(err.to_string().contains("format"), "{err}");
+    let err = Dataset::open(dir.path()).unwrap_err().to_string();
+    assert!(err.contains("is \"something-else\", expected"), "{err}");
+    assert!(!err.contains("Some("), "{err}");
 }
 
 /// Overwrite the `step` values of chunk `index` from `row` on with

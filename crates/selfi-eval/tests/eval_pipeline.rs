@@ -214,3 +214,96 @@ fn tempdir(name: &str) -> std::path::PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     d
 }
+
+/// `scripts/online_grid.py report` over evaluation run directories
+/// (`GRID/CELL/sS`) gives each seed's lap means, and its `seeds.csv` read
+/// back with `--saved` (no run directories) gives the same table; a cell
+/// paired with itself differs by exactly 0, and a cell shifted by hand in
+/// the saved file differs by the shift. Skipped without Python >= 3.11.
+#[test]
+fn online_grid_report_round_trips_through_its_saved_seeds() {
+    let python = std::env::var("SELFI_PYTHON").unwrap_or_else(|_| "python3".into());
+    match Command::new(&python)
+        .args(["-c", "import tomllib"])
+        .output()
+    {
+        Ok(o) if o.status.success() => {}
+        Ok(_) => return eprintln!("skipping: `{python}` has no tomllib (needs Python >= 3.11)"),
+        Err(e) => return eprintln!("skipping: cannot run `{python}`: {e}"),
+    }
+    let tmp = tempdir("eval_pipeline_grid");
+    let grid = tmp.join("grid");
+    let mut ints = Vec::new();
+    for seed in [0u64, 3] {
+        let report = run(&grid.join("planner").join(format!("s{seed}")), seed);
+        let lap = &report.scored.laps[0];
+        ints.push(f64::from(lap.int));
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/online_grid.py");
+    let report = |args: &[&std::ffi::OsStr]| {
+        let out = Command::new(&python)
+            .arg(&script)
+            .arg("report")
+            .args(args)
+            .output()
+            .expect("run online_grid.py");
+        assert!(
+            out.status.success(),
+            "online_grid.py failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let from_runs = tmp.join("from-runs");
+    report(&[grid.as_os_str(), "--out".as_ref(), from_runs.as_os_str()]);
+    let saved = std::fs::read_to_string(from_runs.join("seeds.csv")).unwrap();
+    let mut lines = saved.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let int_col = header.iter().position(|h| *h == "Int").unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2, "{saved}");
+    for (row, int) in rows.iter().zip(&ints) {
+        assert_eq!(row[0], "planner");
+        let value: f64 = row[int_col].parse().unwrap();
+        assert!((value - int).abs() < 1e-4, "{value} vs {int}");
+    }
+    // The same rows under a second cell name, with Int raised by 2.
+    let mut shifted = saved.clone();
+    for row in &rows {
+        let mut r = row.clone();
+        let raised = format!("{}", r[int_col].parse::<f64>().unwrap() + 2.0);
+        r[0] = "raised";
+        r[int_col] = &raised;
+        shifted.push_str(&r.join(","));
+        shifted.push('\n');
+    }
+    let saved_path = tmp.join("seeds.csv");
+    std::fs::write(&saved_path, &shifted).unwrap();
+    let from_saved = tmp.join("from-saved");
+    report(&[
+        "--saved".as_ref(),
+        saved_path.as_os_str(),
+        "--reference".as_ref(),
+        "planner".as_ref(),
+        "--out".as_ref(),
+        from_saved.as_os_str(),
+    ]);
+    let table = |dir: &Path| std::fs::read_to_string(dir.join("table.md")).unwrap();
+    let (runs_table, saved_table) = (table(&from_runs), table(&from_saved));
+    let planner_row = |t: &str| {
+        t.lines()
+            .find(|l| l.starts_with("| planner |"))
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(planner_row(&runs_table), planner_row(&saved_table));
+    // Paired: raised - planner = +2.0 on Int with zero spread.
+    let paired = saved_table
+        .lines()
+        .skip_while(|l| !l.starts_with("Paired by seed"))
+        .find(|l| l.starts_with("| raised | 2 |"))
+        .unwrap_or_else(|| panic!("no paired row in:\n{saved_table}"));
+    let cells: Vec<&str> = paired.split('|').map(str::trim).collect();
+    let int_at = 3 + 5; // "", cell, n, IDV, NCO, UFS, CP, CO, Int
+    assert_eq!(cells[int_at], "2.0 ± 0.0", "{paired}");
+    let _ = std::fs::remove_dir_all(&tmp);
+}

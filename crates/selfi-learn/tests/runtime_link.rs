@@ -116,6 +116,7 @@ fn bad_transitions_are_dropped_counted_and_never_reach_the_buffer() {
             offline_batch: 0,
             seed: 0,
             robot_timeout_s: 10.0,
+            max_nonfinite_updates: 10,
         },
     )
     .unwrap();

@@ -6,13 +6,15 @@
 mod runtime_support;
 
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use runtime_support::{TensorValues, scratch, weight_values, write_tiny_checkpoint};
 use selfi_learn::Checkpoint;
 use selfi_learn::online::read_transitions;
 use selfi_learn::runtime::{
-    FinalEvaluation, OnlineConfig, OnlinePaths, RunControl, RuntimeError, UpdateSchedule,
-    read_run_checkpoint, run_online_training, run_online_training_with,
+    FinalEvaluation, OnlineConfig, OnlinePaths, OnlineProgress, RunControl, RuntimeError,
+    UpdateSchedule, read_run_checkpoint, run_online_training, run_online_training_with,
 };
 use selfi_sim::scenario::ObstacleSet;
 use selfi_sim::sim_config::SimConfig;
@@ -104,6 +106,7 @@ fn resumed_run_is_bit_for_bit_the_uninterrupted_run() {
         &paths(&init, &b, false),
         RunControl {
             halt_after_checkpoint: Some(60),
+            ..RunControl::default()
         },
         &mut |_| {},
     )
@@ -263,6 +266,147 @@ fn a_run_killed_before_its_first_checkpoint_is_started_again_with_resume() {
     assert_eq!(
         read(&killed.join("updates.csv")),
         read(&fresh.join("updates.csv"))
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_learner_that_cannot_write_its_checkpoint_ends_the_run_at_once() {
+    let dir = scratch("learner-fails");
+    std::fs::create_dir_all(&dir).unwrap();
+    let init = dir.join("sacson.safetensors");
+    write_tiny_checkpoint(&init, 21);
+    let mut config = config();
+    // With the old behaviour the robot would wait this long for weights.
+    config.robot.sync_timeout_s = 300.0;
+    let out = dir.join("run");
+    // A real file-system error in the learner's first checkpoint (step 30):
+    // its target path is taken by a directory, so the rename fails.
+    let blocker = out.join("checkpoint.safetensors");
+    let started = std::time::Instant::now();
+    let err = run_online_training(&config, &paths(&init, &out, false), &mut |_| {
+        if out.is_dir() && !blocker.exists() {
+            std::fs::create_dir_all(blocker.join("in-the-way")).unwrap();
+        }
+    })
+    .unwrap_err();
+    let waited = started.elapsed();
+    let text = err.to_string();
+    assert!(text.contains("checkpoint.safetensors"), "{text}");
+    assert!(
+        !matches!(err, RuntimeError::LearnerSilent { .. }),
+        "the robot waited for a dead learner: {text}"
+    );
+    // The tiny run takes seconds; 300 s would mean the robot waited out its
+    // timeout.
+    assert!(waited.as_secs() < 120, "took {waited:?}: {text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_diverging_learner_skips_non_finite_updates_then_stops_with_a_good_checkpoint() {
+    let dir = scratch("diverges");
+    std::fs::create_dir_all(&dir).unwrap();
+    let init = dir.join("sacson.safetensors");
+    write_tiny_checkpoint(&init, 21);
+    let mut config = config();
+    // Adam moves each weight by about the learning rate: 1e30 makes the
+    // next forward pass overflow, so every loss after the first is inf/NaN.
+    config.selfi.critic_learning_rate = 1e30;
+    config.selfi.actor_learning_rate = 1e30;
+    config.max_nonfinite_updates = 3;
+    // One checkpoint before the learning starts, none after.
+    config.checkpoint_every_steps = 6;
+    config.schedule.learning_starts = 12;
+    let out = dir.join("run");
+    let err = run_online_training(&config, &paths(&init, &out, false), &mut |_| {}).unwrap_err();
+    let text = err.to_string();
+    eprintln!("the diverging run ended with: {text}");
+    match &err {
+        RuntimeError::Diverged {
+            update, skipped, ..
+        } => {
+            assert_eq!(*skipped, 3, "{text}");
+            assert!(*update >= 3, "{text}");
+            assert!(text.contains("max_nonfinite_updates"), "{text}");
+        }
+        // Batch-norm running statistics are updated by the forward pass
+        // even of a skipped update; if they overflow first, the weights are
+        // refused at the next publish or checkpoint instead.
+        RuntimeError::Learn(selfi_learn::LearnError::NonFinite { .. }) => {}
+        other => panic!("expected a divergence error, got: {other}"),
+    }
+    assert!(
+        text.contains("non-finite") || text.contains("NaN"),
+        "{text}"
+    );
+    // The checkpoint on disk loads: every weight in it is finite.
+    let checkpoint = out.join("checkpoint.safetensors");
+    assert!(checkpoint.is_file());
+    let mut weights = 0;
+    for (name, _, bits) in tensors(&checkpoint) {
+        if name.starts_with("selfi.") {
+            weights += bits.len();
+            assert!(
+                bits.iter().all(|b| f32::from_bits(*b).is_finite()),
+                "{name}"
+            );
+        }
+    }
+    assert!(weights > 0, "no SELFI networks in the checkpoint");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_interrupted_run_checkpoints_its_next_step_and_resumes_bit_for_bit() {
+    let dir = scratch("interrupted");
+    std::fs::create_dir_all(&dir).unwrap();
+    let init = dir.join("sacson.safetensors");
+    write_tiny_checkpoint(&init, 21);
+    let config = config();
+    let full_dir = dir.join("full");
+    let full = run_online_training(&config, &paths(&init, &full_dir, false), &mut |_| {}).unwrap();
+
+    // Ctrl-C at robot step 40 (not a multiple of checkpoint_every_steps = 30).
+    let out = dir.join("run");
+    let flag = Arc::new(AtomicBool::new(false));
+    let raise = flag.clone();
+    let err = run_online_training_with(
+        &config,
+        &paths(&init, &out, false),
+        RunControl {
+            interrupt: Some(flag),
+            ..RunControl::default()
+        },
+        &mut |p| {
+            if let OnlineProgress::Training { step, .. } = p
+                && step >= 40
+            {
+                raise.store(true, Ordering::SeqCst);
+            }
+        },
+    )
+    .unwrap_err();
+    let RuntimeError::Interrupted { step } = err else {
+        panic!("expected an interruption, got {err}");
+    };
+    assert!((40..=42).contains(&step), "stopped at {step}");
+    let state = read_run_checkpoint(&out).unwrap();
+    assert_eq!(state.robot.steps, step);
+    assert_eq!(state.learner.processed, Some(step));
+
+    let resumed = run_online_training(&config, &paths(&init, &out, true), &mut |_| {}).unwrap();
+    assert_eq!(resumed.resumed_from, Some(step));
+    assert_eq!(resumed.steps, full.steps);
+    assert_eq!(resumed.updates, full.updates);
+    assert_eq!(resumed.robot, full.robot);
+    assert_eq!(
+        read(&out.join("updates.csv")),
+        read(&full_dir.join("updates.csv"))
+    );
+    assert_eq!(
+        tensors(&out.join("policy.safetensors")),
+        tensors(&full_dir.join("policy.safetensors"))
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

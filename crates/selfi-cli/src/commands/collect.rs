@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use selfi_data::{CollectConfig, CollectPhase, CollectPreset, collect};
 
 use crate::cli::CollectArgs;
-use crate::config_file::load_toml;
+use crate::config_file::{invalid_configuration, load_toml};
 use crate::progress::StepProgress;
 
 /// The configuration of `args`: the preset (or `--config`), then the flags.
@@ -30,7 +30,9 @@ fn resolve(args: &CollectArgs) -> Result<CollectConfig> {
     if let Some(steps) = args.steps {
         config.target_steps = steps;
     }
-    config.validate().context("invalid configuration")?;
+    config
+        .validate()
+        .context(invalid_configuration(args.config.as_deref()))?;
     Ok(config)
 }
 

@@ -11,7 +11,7 @@ use selfi_sim::scenario::Scenario;
 use selfi_sim::sim_config::SimConfig;
 
 use crate::cli::{EvalArgs, RunArgs};
-use crate::config_file::load_toml;
+use crate::config_file::{invalid_configuration, load_toml};
 use crate::progress::{laps_bar, on_eval_progress};
 
 /// Apply `--config` then the flags of `args` to `config`.
@@ -199,6 +199,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
         match_camera_to_policy(&mut config.sim, Path::new(path))
             .with_context(|| format!("--controller {}", config.controller))?;
     }
+    config
+        .validate()
+        .context(invalid_configuration(args.run.config.as_deref()))?;
     evaluate(&config, &args.out, args.force)?;
     Ok(())
 }

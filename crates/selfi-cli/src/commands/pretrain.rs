@@ -8,7 +8,7 @@ use selfi_learn::NetworkPreset;
 use selfi_learn::pretrain::{PretrainConfig, PretrainMethod, run_pretrain};
 
 use crate::cli::PretrainArgs;
-use crate::config_file::load_toml;
+use crate::config_file::{invalid_configuration, load_toml, refuse_out_inside_data};
 use crate::progress::StepProgress;
 
 /// Runs `selfi pretrain`.
@@ -36,7 +36,10 @@ pub fn run(args: PretrainArgs) -> Result<()> {
     if let Some(p) = &args.pednet {
         config.pednet_checkpoint = Some(p.clone());
     }
-    config.validate().context("pretrain config")?;
+    config
+        .validate()
+        .context(invalid_configuration(args.config.as_deref()))?;
+    refuse_out_inside_data(&args.out, Some(&args.data))?;
     eprintln!(
         "resolved config:\n{}",
         serde_json::to_string_pretty(&config.to_json())?

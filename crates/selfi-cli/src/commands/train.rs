@@ -4,16 +4,20 @@
 //! [`OnlineConfig`], prints it, and runs
 //! [`selfi_learn::runtime::run_online_training`] with a progress bar.
 
-use crate::progress::{StepProgress, lap_position, laps_bar};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
 use anyhow::{Context, Result};
 use selfi_eval::paper_table::{EXTRAS, TABLE_I, TableRow, render_markdown_table};
 use selfi_learn::runtime::{
-    OnlineConfig, OnlineMethod, OnlinePaths, OnlineProgress, OnlineReport, run_online_training,
+    OnlineConfig, OnlineMethod, OnlinePaths, OnlineProgress, OnlineReport, RunControl,
+    RuntimeError, run_online_training_with,
 };
 
 use crate::cli::TrainArgs;
 use crate::commands::eval::{camera_preset, match_camera_to_policy};
-use crate::config_file::load_toml;
+use crate::config_file::{invalid_configuration, load_toml, refuse_out_inside_data};
+use crate::progress::{StepProgress, lap_position, laps_bar};
 
 /// The resolved configuration: `--config`, then the flags.
 fn resolve(args: &TrainArgs) -> Result<OnlineConfig> {
@@ -46,7 +50,10 @@ fn resolve(args: &TrainArgs) -> Result<OnlineConfig> {
         Some(p) => config.sim = config.sim.clone().with_camera(camera_preset(p)?),
         None => match_camera_to_policy(&mut config.sim, &args.init)?,
     }
-    config.validate().context("invalid configuration")?;
+    config
+        .validate()
+        .context(invalid_configuration(args.config.as_deref()))?;
+    refuse_out_inside_data(&args.out, args.data.as_deref())?;
     Ok(config)
 }
 
@@ -149,9 +156,26 @@ pub fn train(args: &TrainArgs) -> Result<(OnlineConfig, OnlineReport)> {
         args.out.join("config.toml").display()
     );
     println!("{}", config.to_toml());
+    let control = RunControl {
+        interrupt: Some(interrupt_flag()?),
+        ..RunControl::default()
+    };
     let mut bar = laps_bar(config.episode.laps);
-    let report = run_online_training(&config, &paths, &mut |p| on_progress(&mut bar, p));
+    let report =
+        run_online_training_with(&config, &paths, control, &mut |p| on_progress(&mut bar, p));
     bar.finish();
+    if let Err(RuntimeError::Interrupted { step }) = &report {
+        let mut again: Vec<String> = std::env::args().collect();
+        if !again.iter().any(|a| a == "--resume") {
+            again.push("--resume".into());
+        }
+        eprintln!(
+            "interrupted: robot step {step} and the learner's state are saved in {}; continue with\n  {}",
+            args.out.join("checkpoint.safetensors").display(),
+            again.join(" ")
+        );
+        std::process::exit(130);
+    }
     let report = report.with_context(|| {
         format!(
             "train {} on {} into {}",
@@ -162,4 +186,18 @@ pub fn train(args: &TrainArgs) -> Result<(OnlineConfig, OnlineReport)> {
     })?;
     print_report(&config, &report);
     Ok((config, report))
+}
+
+/// A flag raised by the first Ctrl-C or SIGTERM (the run then checkpoints
+/// its next step and stops); a second one exits at once with status 130.
+fn interrupt_flag() -> Result<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // Registered first, so it sees the flag as the previous signal left it.
+        signal_hook::flag::register_conditional_shutdown(signal, 130, flag.clone())
+            .context("installing the Ctrl-C handler")?;
+        signal_hook::flag::register(signal, flag.clone())
+            .context("installing the Ctrl-C handler")?;
+    }
+    Ok(flag)
 }

@@ -100,6 +100,10 @@ impl ActorWeights {
 pub struct UpdateStats {
     /// `(column, value)` pairs.
     pub values: Vec<(&'static str, f32)>,
+    /// `Some(why)` when a loss was not finite and its optimizer step was
+    /// skipped (the networks it would have changed are unchanged); the
+    /// update still counts in [`Method::updates`].
+    pub skipped: Option<String>,
 }
 
 /// An online learning method (SELFI, SACSoN fine-tuning, the TD3 baselines).

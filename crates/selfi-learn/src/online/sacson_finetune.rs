@@ -208,6 +208,7 @@ impl Method for SacsonFinetune {
             self.updates += 1;
             return Ok(UpdateStats {
                 values: SACSON_COLUMNS.into_iter().map(|c| (c, f32::NAN)).collect(),
+                skipped: None,
             });
         }
         // Maximise J_sacson(s, pi(s)) (the paper's Eqn. for J_sacson).
@@ -229,15 +230,20 @@ impl Method for SacsonFinetune {
             mean(j.pedestrian.clone()),
             mean(j.regularization.clone()),
         ];
-        self.actor = step_actor(
-            self.actor.clone(),
-            &mut self.optimizer,
-            self.config.learning_rate,
-            objective.loss,
-        );
+        // A non-finite loss is never stepped on (the learner counts these).
+        let skipped = (!values[0].is_finite()).then(|| format!("actor loss is {}", values[0]));
+        if skipped.is_none() {
+            self.actor = step_actor(
+                self.actor.clone(),
+                &mut self.optimizer,
+                self.config.learning_rate,
+                objective.loss,
+            );
+        }
         self.updates += 1;
         Ok(UpdateStats {
             values: SACSON_COLUMNS.into_iter().zip(values).collect(),
+            skipped,
         })
     }
 

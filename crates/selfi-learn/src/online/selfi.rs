@@ -428,6 +428,25 @@ impl Method for Selfi {
         let q_mean = mean(q1.clone());
         let critic_loss = (q1 - y.clone()).square().mean() + (q2 - y).square().mean();
         let critic_value = critic_loss.clone().into_scalar::<f32>();
+        if !critic_value.is_finite() {
+            // A non-finite loss is never stepped on: the networks, their
+            // targets and the optimizers stay as they were (the learner
+            // counts these and stops the run after too many).
+            self.updates += 1;
+            let values = [
+                critic_value,
+                q_mean,
+                td_target_mean,
+                f32::NAN,
+                f32::NAN,
+                f32::NAN,
+                w,
+            ];
+            return Ok(UpdateStats {
+                values: SELFI_COLUMNS.into_iter().zip(values).collect(),
+                skipped: Some(format!("critic loss is {critic_value}")),
+            });
+        }
         let grads = GradientsParams::from_grads(critic_loss.backward(), &self.critic);
         self.critic = self.critic_optimizer.step(
             self.config.critic_learning_rate,
@@ -436,6 +455,7 @@ impl Method for Selfi {
         );
 
         let (mut actor_loss, mut actor_j, mut actor_q) = (f32::NAN, f32::NAN, f32::NAN);
+        let mut skipped = None;
         if self.is_actor_update(index) {
             // Actor step: maximise Q(s, pi(s)) = J(s, pi(s)) + w Qbar_1(s, pi(s))
             // (the paper's Eqn. Q = J + Qbar), back-propagating through J
@@ -456,17 +476,23 @@ impl Method for Selfi {
             actor_j = mean(objective.j.total.clone());
             actor_q = objective.q.clone().map_or(f32::NAN, mean);
             actor_loss = objective.loss.clone().into_scalar::<f32>();
-            self.actor = step_actor(
-                self.actor.clone(),
-                &mut self.actor_optimizer,
-                self.config.actor_learning_rate,
-                objective.loss,
-            );
-            // Soft target update of the actor: target <- (1 - rho) target + rho online.
-            let rho = self.config.target_update_rate;
-            self.target_actor = polyak_update(self.target_actor.clone(), &self.actor, rho);
-            if !self.config.critic_target_every_update {
-                self.target_critic = polyak_update(self.target_critic.clone(), &self.critic, rho);
+            if actor_loss.is_finite() {
+                self.actor = step_actor(
+                    self.actor.clone(),
+                    &mut self.actor_optimizer,
+                    self.config.actor_learning_rate,
+                    objective.loss,
+                );
+                // Soft target update of the actor: target <- (1 - rho) target + rho online.
+                let rho = self.config.target_update_rate;
+                self.target_actor = polyak_update(self.target_actor.clone(), &self.actor, rho);
+                if !self.config.critic_target_every_update {
+                    self.target_critic =
+                        polyak_update(self.target_critic.clone(), &self.critic, rho);
+                }
+            } else {
+                // The critic step above stands; the actor is not stepped.
+                skipped = Some(format!("actor loss is {actor_loss}"));
             }
         }
         if self.config.critic_target_every_update {
@@ -486,6 +512,7 @@ impl Method for Selfi {
         ];
         Ok(UpdateStats {
             values: SELFI_COLUMNS.into_iter().zip(values).collect(),
+            skipped,
         })
     }
 

@@ -180,6 +180,10 @@ impl Default for PedNetOptions {
     }
 }
 
+/// The largest `batch_size` accepted (a batch of images is held in memory
+/// at once; 65,536 cpu-preset samples are about 5 GiB).
+pub const MAX_BATCH_SIZE: usize = 65_536;
+
 /// Everything `selfi pretrain` needs besides the dataset and output paths.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -302,6 +306,14 @@ impl PretrainConfig {
             "batch_size",
             self.batch_size >= 2,
             "must be at least 2 (batch norm needs two samples)",
+        )?;
+        positive(
+            "batch_size",
+            self.batch_size <= MAX_BATCH_SIZE,
+            &format!(
+                "is {}, must be at most {MAX_BATCH_SIZE} (one batch is held in memory)",
+                self.batch_size
+            ),
         )?;
         positive(
             "learning_rate",

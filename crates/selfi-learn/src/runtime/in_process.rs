@@ -76,6 +76,13 @@ pub fn in_process_fleet(
 }
 
 impl InProcessLearnerLink {
+    /// Hangs up on every robot: their next receive reports
+    /// [`LinkError::Disconnected`] at once instead of waiting out a timeout
+    /// (what a learner role that failed does, so the run ends with its error).
+    pub fn close(&mut self) {
+        self.to_robots.clear();
+    }
+
     /// Sends `message` to every robot as is (no check on this side): for
     /// bridges and for tests of the robot's validation.
     ///

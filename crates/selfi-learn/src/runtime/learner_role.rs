@@ -37,6 +37,9 @@ pub struct LearnerConfig {
     pub seed: u64,
     /// How long the learner waits for a robot message before giving up (s of wall time).
     pub robot_timeout_s: f32,
+    /// Stop with [`RuntimeError::Diverged`] after this many consecutive
+    /// updates whose loss was not finite (each is skipped; at least 1).
+    pub max_nonfinite_updates: u64,
 }
 
 /// One row of `updates.csv`.
@@ -75,6 +78,9 @@ pub struct LearnerRole<L: LearnerLink> {
     schedule: UpdateSchedule,
     config: LearnerConfig,
     progress: LearnerProgress,
+    /// Consecutive updates skipped for a non-finite loss (not checkpointed:
+    /// a resumed run counts afresh).
+    nonfinite_in_a_row: u64,
 }
 
 impl<L: LearnerLink> std::fmt::Debug for LearnerRole<L> {
@@ -115,6 +121,11 @@ impl<L: LearnerLink> LearnerRole<L> {
                 config.robot_timeout_s
             )));
         }
+        if config.max_nonfinite_updates == 0 {
+            return Err(RuntimeError::Config(
+                "max_nonfinite_updates: must be at least 1".into(),
+            ));
+        }
         Ok(Self {
             link,
             method,
@@ -122,6 +133,7 @@ impl<L: LearnerLink> LearnerRole<L> {
             schedule,
             config,
             progress: LearnerProgress::default(),
+            nonfinite_in_a_row: 0,
         })
     }
 
@@ -159,6 +171,11 @@ impl<L: LearnerLink> LearnerRole<L> {
     /// The link.
     pub fn link(&self) -> &L {
         &self.link
+    }
+
+    /// The link, mutably (e.g. to close it when the role fails).
+    pub fn link_mut(&mut self) -> &mut L {
+        &mut self.link
     }
 
     /// Hands back the method and the buffer.
@@ -234,6 +251,23 @@ impl<L: LearnerLink> LearnerRole<L> {
                     index + 1,
                     index + 1
                 )));
+            }
+            match &stats.skipped {
+                Some(why) => {
+                    self.nonfinite_in_a_row += 1;
+                    tracing::warn!(
+                        "update {done}: {why}; its step was skipped ({} in a row)",
+                        self.nonfinite_in_a_row
+                    );
+                    if self.nonfinite_in_a_row >= self.config.max_nonfinite_updates {
+                        return Err(RuntimeError::Diverged {
+                            update: done,
+                            skipped: self.nonfinite_in_a_row,
+                            last: why.clone(),
+                        });
+                    }
+                }
+                None => self.nonfinite_in_a_row = 0,
             }
             if self.progress.columns.is_empty() {
                 self.progress.columns = stats.values.iter().map(|(c, _)| c.to_string()).collect();

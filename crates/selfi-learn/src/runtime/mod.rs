@@ -36,8 +36,8 @@ pub use online_run::{
 };
 pub use qbar_map::{QbarPoint, qbar_map_svg, qbar_points, write_qbar_map};
 pub use robot_role::{
-    EpisodeAborted, RobotConfig, RobotController, RobotObserver, RobotRole, RobotSnapshot,
-    RobotStats, VersionSwap, WeightSync,
+    EpisodeAborted, Interrupt, RobotConfig, RobotController, RobotObserver, RobotRole,
+    RobotSnapshot, RobotStats, VersionSwap, WeightSync,
 };
 pub use runtime_error::RuntimeError;
 pub use update_schedule::UpdateSchedule;

@@ -123,6 +123,9 @@ impl Default for FinalEvaluation {
     }
 }
 
+/// The largest online or offline part of a batch accepted (transitions).
+pub const MAX_BATCH: usize = 65_536;
+
 /// Everything `selfi train` needs besides paths.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -167,6 +170,10 @@ pub struct OnlineConfig {
     pub checkpoint_every_steps: u64,
     /// How long the learner waits for a robot message (default: `600.0` s of wall time).
     pub robot_timeout_s: f32,
+    /// Stop the run after this many consecutive updates with a non-finite
+    /// loss (default: `10`; at least 1). Each such update is skipped, and
+    /// non-finite weights are never published or saved.
+    pub max_nonfinite_updates: u64,
     /// The evaluation laps after training.
     pub evaluation: FinalEvaluation,
     /// Metric thresholds (training and evaluation laps).
@@ -205,6 +212,7 @@ impl Default for OnlineConfig {
             },
             checkpoint_every_steps: 900,
             robot_timeout_s: 600.0,
+            max_nonfinite_updates: 10,
             evaluation: FinalEvaluation::default(),
             metrics: MetricsConfig::default(),
             shortest_path: ShortestPathConfig::default(),
@@ -286,6 +294,34 @@ impl OnlineConfig {
                 "robot_timeout_s: must be > 0 s (got {})",
                 self.robot_timeout_s
             ));
+        }
+        for (name, batch) in [
+            (
+                "selfi.online_batch / selfi.offline_batch",
+                BatchComposition {
+                    online: self.selfi.online_batch,
+                    offline: self.selfi.offline_batch,
+                },
+            ),
+            ("sacson_ft_batch", self.sacson_ft_batch),
+        ] {
+            if batch.online > MAX_BATCH || batch.offline > MAX_BATCH {
+                return bad(format!(
+                    "{name}: {} + {} transitions; each part must be at most {MAX_BATCH}",
+                    batch.online, batch.offline
+                ));
+            }
+        }
+        let batch = self.batch();
+        if batch.online > self.replay_capacity.get() {
+            return bad(format!(
+                "the online batch ({} transitions) is larger than replay_capacity ({}): \
+                 no update could ever be drawn",
+                batch.online, self.replay_capacity
+            ));
+        }
+        if self.max_nonfinite_updates == 0 {
+            return bad("max_nonfinite_updates: must be at least 1".into());
         }
         if self.evaluation.laps == 0 {
             return bad("evaluation.laps: must be at least 1".into());

@@ -43,7 +43,8 @@ use std::cell::RefCell;
 use std::fmt::Write as _;
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, mpsc};
 use std::time::Duration;
 
 use selfi_eval::evaluation::write_run_reports;
@@ -75,8 +76,8 @@ use crate::runtime::online_checkpoint::{
 use crate::runtime::online_config::{OnlineConfig, OnlineMethod};
 use crate::runtime::qbar_map::write_qbar_map;
 use crate::runtime::robot_role::{
-    EpisodeAborted, RobotController, RobotObserver, RobotRole, RobotSnapshot, RobotStats,
-    VersionSwap, WeightSync,
+    EpisodeAborted, Interrupt, RobotController, RobotObserver, RobotRole, RobotSnapshot,
+    RobotStats, VersionSwap, WeightSync,
 };
 use crate::runtime::runtime_error::RuntimeError;
 use crate::runtime::training_figures::{
@@ -119,12 +120,16 @@ pub struct OnlinePaths {
 }
 
 /// Extra control over a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct RunControl {
     /// Stop right after the checkpoint of this robot step, as if the process
     /// had died there (the run returns [`RuntimeError::Halted`]); for
     /// testing `--resume` and for splitting a run into sessions.
     pub halt_after_checkpoint: Option<u64>,
+    /// Raised by a signal handler (Ctrl-C, SIGTERM): the robot finishes its
+    /// step, both roles write the checkpoint of the next step, and the run
+    /// returns [`RuntimeError::Interrupted`]; `--resume` continues it.
+    pub interrupt: Option<Arc<AtomicBool>>,
 }
 
 /// What the run is doing.
@@ -329,7 +334,12 @@ fn run_json(config: &OnlineConfig, paths: &OnlinePaths) -> serde_json::Value {
 
 /// Fields that may change between the sessions of one run: they do not
 /// affect what the run computes.
-const RESUMABLE_FIELDS: [&str; 3] = ["robot_timeout_s", "robot.sync_timeout_s", "evaluation"];
+const RESUMABLE_FIELDS: [&str; 4] = [
+    "robot_timeout_s",
+    "robot.sync_timeout_s",
+    "evaluation",
+    "max_nonfinite_updates",
+];
 
 fn strip(value: &mut serde_json::Value, dotted: &str) {
     let mut parts = dotted.split('.').peekable();
@@ -501,6 +511,7 @@ fn run_loaded(
         offline_batch: batch.offline,
         seed: config.seed,
         robot_timeout_s: config.robot_timeout_s,
+        max_nonfinite_updates: config.max_nonfinite_updates,
     };
     let limits = MessageLimits::for_policy(&policy_config);
     let (robot_link, learner_link) = in_process_link(limits);
@@ -732,15 +743,21 @@ fn train(
     let mut writer = TrajectoryWriter::<StepRecord>::create(out.join(files::TRAJECTORY), &header)
         .map_err(HarnessError::from)?;
 
+    let interrupt = control.interrupt.as_ref().map(|requested| Interrupt {
+        requested: requested.clone(),
+        stop_at: Arc::new(AtomicU64::new(u64::MAX)),
+    });
     let (snapshot_tx, snapshot_rx) = mpsc::channel::<RobotSnapshot>();
     let mut robot = robot
         .with_checkpoints(config.checkpoint_every_steps, snapshot_tx.clone())
-        .with_halt_after(control.halt_after_checkpoint);
+        .with_halt_after(control.halt_after_checkpoint)
+        .with_interrupt(interrupt.clone());
     let resume_step = snapshot.as_ref().map(|s| s.steps);
     if let Some(s) = snapshot {
         robot.resume_from(s)?;
     }
     let every = config.checkpoint_every_steps;
+    let stop_at = interrupt.as_ref().map(|i| i.stop_at.clone());
     let timeout = Duration::from_secs_f32(config.robot_timeout_s);
     let of_laps = config.episode.laps;
 
@@ -749,7 +766,10 @@ fn train(
             let mut checkpoint = |l: &LearnerRole<InProcessLearnerLink>,
                                   s: &RobotStatus|
              -> Result<(), RuntimeError> {
-                if !(s.finished || (s.steps > 0 && s.steps.is_multiple_of(every))) {
+                let interrupted = stop_at
+                    .as_ref()
+                    .is_some_and(|a| a.load(Ordering::SeqCst) == s.steps);
+                if !(s.finished || interrupted || (s.steps > 0 && s.steps.is_multiple_of(every))) {
                     return Ok(());
                 }
                 let snap =
@@ -777,6 +797,12 @@ fn train(
                 Ok(())
             };
             let result = learner.run(&mut checkpoint);
+            if result.is_err() {
+                // A failed learner (a full disk, a dead method) ends the run
+                // now: the robot sees the hang-up instead of waiting
+                // `robot.sync_timeout_s` for weights that will not come.
+                learner.link_mut().close();
+            }
             (learner, result)
         });
 

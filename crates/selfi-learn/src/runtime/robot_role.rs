@@ -44,6 +44,8 @@
 //! continues live from the checkpoint's step.
 
 use std::cell::RefCell;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::Sender;
 use std::time::Duration;
 
@@ -264,9 +266,37 @@ pub struct RobotRole<L: RobotLink> {
     checkpoint_every: Option<u64>,
     snapshot_sink: Option<Sender<RobotSnapshot>>,
     halt_after: Option<u64>,
+    interrupt: Option<Interrupt>,
     learner_updates: u64,
     finished: bool,
     failure: Option<RuntimeError>,
+}
+
+/// A request to stop at the next step with a checkpoint (Ctrl-C), shared by
+/// the robot role, the checkpointer and whoever raises it.
+#[derive(Debug, Clone, Default)]
+pub struct Interrupt {
+    /// Raised by the signal handler (or a test).
+    pub requested: Arc<AtomicBool>,
+    /// The step the robot chose to stop at (`u64::MAX`: none yet). The robot
+    /// stores it before it sends that step's status, so the learner, which
+    /// reads it when it handles that status, checkpoints the same step.
+    pub stop_at: Arc<AtomicU64>,
+}
+
+impl Interrupt {
+    /// Not raised.
+    pub fn new() -> Self {
+        Self {
+            requested: Arc::new(AtomicBool::new(false)),
+            stop_at: Arc::new(AtomicU64::new(u64::MAX)),
+        }
+    }
+
+    /// Whether the robot stops at step `n`.
+    pub fn stops_at(&self, n: u64) -> bool {
+        self.stop_at.load(Ordering::SeqCst) == n
+    }
 }
 
 impl<L: RobotLink> RobotRole<L> {
@@ -324,6 +354,7 @@ impl<L: RobotLink> RobotRole<L> {
             checkpoint_every: None,
             snapshot_sink: None,
             halt_after: None,
+            interrupt: None,
             learner_updates: 0,
             finished: false,
             failure: None,
@@ -343,6 +374,13 @@ impl<L: RobotLink> RobotRole<L> {
     /// `step` was handed over (see [`RobotRole::with_checkpoints`]).
     pub fn with_halt_after(mut self, step: Option<u64>) -> Self {
         self.halt_after = step;
+        self
+    }
+
+    /// Stop at the first live step after `interrupt` is raised, with a
+    /// snapshot of that step ([`RuntimeError::Interrupted`]).
+    pub fn with_interrupt(mut self, interrupt: Option<Interrupt>) -> Self {
+        self.interrupt = interrupt;
         self
     }
 
@@ -660,6 +698,16 @@ impl<L: RobotLink> RobotRole<L> {
         }
         let resumed_here = self.resume_step == Some(n);
         let features = self.encode(input)?;
+        let interrupted = !resumed_here
+            && self.snapshot_sink.is_some()
+            && self.interrupt.as_ref().is_some_and(|i| {
+                if i.requested.load(Ordering::SeqCst) {
+                    let _ =
+                        i.stop_at
+                            .compare_exchange(u64::MAX, n, Ordering::SeqCst, Ordering::SeqCst);
+                }
+                i.stops_at(n)
+            });
         if !resumed_here {
             if let Some(mut p) = self.pending.take() {
                 p.next_features = features.clone();
@@ -668,11 +716,14 @@ impl<L: RobotLink> RobotRole<L> {
             }
             self.send_status(n)?;
         }
-        let checkpoint = self.is_checkpoint_step(n) && !resumed_here;
+        let checkpoint = (self.is_checkpoint_step(n) || interrupted) && !resumed_here;
         self.sync_weights(n, checkpoint)?;
         if checkpoint && let Some(sink) = &self.snapshot_sink {
             sink.send(self.snapshot(n))
                 .map_err(|_| RuntimeError::Link(LinkError::Disconnected { peer: "learner" }))?;
+            if interrupted {
+                return Err(RuntimeError::Interrupted { step: n });
+            }
             if self.halt_after == Some(n) {
                 return Err(RuntimeError::Halted { step: n });
             }

@@ -78,6 +78,29 @@ pub enum RuntimeError {
         /// The robot step.
         step: u64,
     },
+    /// The run was interrupted (Ctrl-C, SIGTERM) and stopped after writing
+    /// the checkpoint of this robot step; `--resume` continues it.
+    #[error("interrupted: the checkpoint of robot step {step} was written; resume to continue")]
+    Interrupted {
+        /// The robot step.
+        step: u64,
+    },
+    /// Too many consecutive updates had a non-finite loss (each was
+    /// skipped, nothing non-finite was published or saved).
+    #[error(
+        "learning diverged: {skipped} consecutive updates up to update {update} had a non-finite \
+         loss ({last}); each was skipped, and the run stops at max_nonfinite_updates = {skipped}. \
+         Nothing non-finite was published or saved: the last checkpoint is good. Lower the \
+         learning rates in the config"
+    )]
+    Diverged {
+        /// The last update (1-based).
+        update: u64,
+        /// How many in a row.
+        skipped: u64,
+        /// The last reason, e.g. `critic loss is NaN`.
+        last: String,
+    },
     /// The learner thread panicked.
     #[error("the learner thread panicked: {0}")]
     LearnerPanicked(String),

@@ -117,6 +117,7 @@ impl Method for MockMethod {
         self.batch_sizes.push(batch.len());
         Ok(UpdateStats {
             values: vec![("delta", delta), ("batch", n)],
+            skipped: None,
         })
     }
 
@@ -230,6 +231,7 @@ pub fn run_roles(setup: RolesSetup) -> RolesRun {
             offline_batch: setup.batch.1,
             seed: setup.seed,
             robot_timeout_s: 60.0,
+            max_nonfinite_updates: 10,
         },
     )
     .unwrap();
