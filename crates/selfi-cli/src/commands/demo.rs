@@ -210,7 +210,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         );
     } else {
         println!(
-            "{} training laps, as in the paper; three evaluation laps of one seed are noisy (docs/results.md has the 4-seed grid).",
+            "{} training laps, as in the paper; three evaluation laps of one seed are noisy (docs/results.md has the 5-seed grid).",
             args.train_laps
         );
     }
