@@ -110,20 +110,32 @@ fn interventions_truncate_and_hand_over_to_the_teleoperator() {
     let _ = std::fs::remove_dir_all(&tmp);
 }
 
-/// `scripts/autonomy.py` reads a run directory: its intervention counts by
-/// cause are the logged triggers, and one lap is about one route length of
-/// net progress. Skipped (with the reason) without Python >= 3.11.
-#[test]
-fn autonomy_script_reads_the_run() {
+/// `$SELFI_PYTHON` (default `python3`) if it is Python >= 3.11 (has
+/// `tomllib`), else `None` after saying why the test is skipped.
+fn python_311() -> Option<String> {
     let python = std::env::var("SELFI_PYTHON").unwrap_or_else(|_| "python3".into());
     match Command::new(&python)
         .args(["-c", "import tomllib"])
         .output()
     {
-        Ok(o) if o.status.success() => {}
-        Ok(_) => return eprintln!("skipping: `{python}` has no tomllib (needs Python >= 3.11)"),
-        Err(e) => return eprintln!("skipping: cannot run `{python}`: {e}"),
+        Ok(o) if o.status.success() => Some(python),
+        Ok(_) => {
+            eprintln!("skipping: `{python}` has no tomllib (needs Python >= 3.11)");
+            None
+        }
+        Err(e) => {
+            eprintln!("skipping: cannot run `{python}`: {e}");
+            None
+        }
     }
+}
+
+/// `scripts/autonomy.py` reads a run directory: its intervention counts by
+/// cause are the logged triggers, and one lap is about one route length of
+/// net progress. Skipped (with the reason) without Python >= 3.11.
+#[test]
+fn autonomy_script_reads_the_run() {
+    let Some(python) = python_311() else { return };
     let tmp = tempdir("eval_pipeline_autonomy");
     let report = run(&tmp, 3);
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/autonomy.py");
@@ -217,20 +229,12 @@ fn tempdir(name: &str) -> std::path::PathBuf {
 
 /// `scripts/online_grid.py report` over evaluation run directories
 /// (`GRID/CELL/sS`) gives each seed's lap means, and its `seeds.csv` read
-/// back with `--saved` (no run directories) gives the same table; a cell
-/// paired with itself differs by exactly 0, and a cell shifted by hand in
-/// the saved file differs by the shift. Skipped without Python >= 3.11.
+/// back with `--saved` (no run directories) gives the same table; with
+/// `--reference`, a copy of the cell shifted by hand in the saved file
+/// differs from it by exactly the shift. Skipped without Python >= 3.11.
 #[test]
 fn online_grid_report_round_trips_through_its_saved_seeds() {
-    let python = std::env::var("SELFI_PYTHON").unwrap_or_else(|_| "python3".into());
-    match Command::new(&python)
-        .args(["-c", "import tomllib"])
-        .output()
-    {
-        Ok(o) if o.status.success() => {}
-        Ok(_) => return eprintln!("skipping: `{python}` has no tomllib (needs Python >= 3.11)"),
-        Err(e) => return eprintln!("skipping: cannot run `{python}`: {e}"),
-    }
+    let Some(python) = python_311() else { return };
     let tmp = tempdir("eval_pipeline_grid");
     let grid = tmp.join("grid");
     let mut ints = Vec::new();
