@@ -51,6 +51,29 @@ pedestrian_weight = 0.0
 max_time = 8.0
 "#;
 
+/// `selfi train` of SELFI on env1, seed 1, one evaluation lap without the
+/// counterfactual, from `init` with config `cfg` into `out`, then `extra`.
+fn tiny_train(init: &Path, cfg: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut c = selfi();
+    c.args([
+        "train",
+        "--scenario",
+        "env1",
+        "--method",
+        "selfi",
+        "--seed",
+        "1",
+    ])
+    .args(["--eval-laps", "1", "--no-counterfactual", "--init"])
+    .arg(init)
+    .arg("--config")
+    .arg(cfg)
+    .arg("--out")
+    .arg(out)
+    .args(extra);
+    c
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -120,27 +143,7 @@ fn tiny_run_trains_evaluates_and_resumes_when_finished() {
     let cfg = dir.join("tiny.toml");
     std::fs::write(&cfg, TINY_RUN).unwrap();
     let out = dir.join("run");
-    let train = |extra: &[&str]| {
-        selfi()
-            .args([
-                "train",
-                "--scenario",
-                "env1",
-                "--method",
-                "selfi",
-                "--seed",
-                "1",
-            ])
-            .args(["--eval-laps", "1", "--no-counterfactual", "--init"])
-            .arg(&init)
-            .arg("--config")
-            .arg(&cfg)
-            .arg("--out")
-            .arg(&out)
-            .args(extra)
-            .output()
-            .unwrap()
-    };
+    let train = |extra: &[&str]| tiny_train(&init, &cfg, &out, extra).output().unwrap();
     let o = train(&[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
@@ -260,26 +263,7 @@ fn ctrl_c_during_train_checkpoints_exits_130_and_resumes() {
     )
     .unwrap();
     let out = dir.join("run");
-    let command = |extra: &[&str]| {
-        let mut c = selfi();
-        c.args([
-            "train",
-            "--scenario",
-            "env1",
-            "--method",
-            "selfi",
-            "--seed",
-            "1",
-        ])
-        .args(["--eval-laps", "1", "--no-counterfactual", "--init"])
-        .arg(&init)
-        .arg("--config")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .args(extra);
-        c
-    };
+    let command = |extra: &[&str]| tiny_train(&init, &cfg, &out, extra);
     let mut child = command(&[])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
