@@ -3,10 +3,10 @@
 use nalgebra::{Point2, Vector2};
 use parry2d::math::Isometry;
 use parry2d::query;
-use parry2d::shape::{Ball, Cuboid, Segment, Shape};
+use parry2d::shape::{Segment, Shape};
 
 use crate::scenario::ShapeSpec;
-use crate::world::Collider;
+use crate::world::{Collider, shifted_collider_of};
 
 /// A 2D point `[x, y]` in metres.
 pub(super) type Xy = [f32; 2];
@@ -47,20 +47,7 @@ pub(super) fn extent(shape: &ShapeSpec) -> f32 {
 }
 
 pub(super) fn collider_of(shape: &ShapeSpec) -> Collider {
-    match *shape {
-        ShapeSpec::Box {
-            center,
-            size,
-            angle,
-        } => Collider::Cuboid(
-            Isometry::new(Vector2::new(center[0], center[1]), angle),
-            Cuboid::new(Vector2::new(0.5 * size[0], 0.5 * size[1])),
-        ),
-        ShapeSpec::Circle { center, radius } => Collider::Ball(
-            Isometry::translation(center[0], center[1]),
-            Ball::new(radius),
-        ),
-    }
+    shifted_collider_of(shape, Vector2::zeros())
 }
 
 pub(super) fn parts(c: &Collider) -> (&Isometry<f32>, &dyn Shape) {

@@ -281,7 +281,9 @@ fn project(c: &Collider, p: &Point2<f32>) -> PointProjection {
     }
 }
 
-fn collider_of(shape: &ShapeSpec, offset: Vector2<f32>) -> Collider {
+/// The collider of `shape`, shifted by `offset` (the procedural generator
+/// uses it unshifted for its placement checks).
+pub(crate) fn collider_of(shape: &ShapeSpec, offset: Vector2<f32>) -> Collider {
     match *shape {
         ShapeSpec::Box {
             center,
