@@ -246,10 +246,10 @@ pub struct TrainArgs {
     /// Built-in scenario (`env1`, `env2`, `env3`) or a path to a TOML/JSON file (default: env1).
     #[arg(long)]
     pub scenario: Option<String>,
-    /// `selfi` (default), `sacson-ft` (SACSoN fine-tuning as the paper describes it: 76 online transitions, an actor step every update) or `sacson-ft-matched` (SELFI's 38 + 38 batches and actor-step rate).
+    /// `selfi` (default), `sacson-ft` (SACSoN fine-tuning as the paper describes it: 76 online transitions, an actor step every update) or `sacson-ft-matched` (SELFI's 38 + 38 batches and actor-step rate); the TD3 baselines `td3`, `fastrlap`, `residual-rl`, `residual-rl-sacson` (docs/baselines.md).
     #[arg(long)]
     pub method: Option<String>,
-    /// Policy checkpoint to start from (the SACSoN policy from `selfi pretrain --method sacson`).
+    /// Policy checkpoint to start from (the SACSoN policy from `selfi pretrain --method sacson`; for `td3` and `fastrlap` the `--method td3bc` checkpoint, for `residual-rl` the `pose-only` base policy, for `residual-rl-sacson` the SACSoN one).
     #[arg(long)]
     pub init: PathBuf,
     /// PedNet checkpoint for J's pedestrian term (from `selfi pretrain --method pednet`).

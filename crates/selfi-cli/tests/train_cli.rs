@@ -317,3 +317,26 @@ fn ctrl_c_during_train_checkpoints_exits_130_and_resumes() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_td3_baseline_refuses_a_sacson_checkpoint_as_init_naming_what_it_is() {
+    let dir = tmp("td3-init");
+    let init = dir.join("sacson.safetensors");
+    tiny_checkpoint(&init);
+    let out = dir.join("run");
+    let o = selfi()
+        .args(["train", "--method", "td3", "--init"])
+        .arg(&init)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("`sacson` checkpoint") && e.contains("selfi pretrain --method td3bc"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing may be written");
+    let _ = std::fs::remove_dir_all(&dir);
+}

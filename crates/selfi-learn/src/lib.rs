@@ -23,6 +23,7 @@ pub mod policy_controller;
 pub mod presets;
 pub mod pretrain;
 pub mod probe;
+pub mod residual_policy;
 pub mod runtime;
 pub mod seeded_init;
 

@@ -12,6 +12,7 @@ use crate::checkpoint::{Checkpoint, CheckpointMeta, CheckpointWriter};
 use crate::encoder::{Encoder, EncoderConfig};
 use crate::learn_error::LearnError;
 use crate::presets::NetworkPreset;
+use crate::residual_policy::policy_actions;
 use crate::seeded_init::reseed;
 
 /// Architecture of a [`Policy`].
@@ -24,6 +25,11 @@ pub struct PolicyConfig {
     pub encoder: EncoderConfig,
     /// The actor (its `feature_dim` must equal the encoder's).
     pub actor: ActorConfig,
+    /// A frozen base actor whose first action the (single-step) actor's
+    /// output is added to: a residual policy (Residual RL,
+    /// [`crate::residual_policy`]). Default: none (absent from the header).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub base: Option<ActorConfig>,
 }
 
 impl Default for PolicyConfig {
@@ -35,7 +41,25 @@ impl Default for PolicyConfig {
 impl PolicyConfig {
     /// A policy of this encoder and actor.
     pub fn new(encoder: EncoderConfig, actor: ActorConfig) -> Self {
-        Self { encoder, actor }
+        Self {
+            encoder,
+            actor,
+            base: None,
+        }
+    }
+
+    /// This policy as the residual `actor` on top of the frozen `base`
+    /// actor (same encoder).
+    pub fn with_residual(mut self, actor: ActorConfig, base: ActorConfig) -> Self {
+        self.actor = actor;
+        self.base = Some(base);
+        self
+    }
+
+    /// The bounds of the executed action: the base's for a residual policy,
+    /// else the actor's.
+    pub fn action_bounds(&self) -> selfi_core::ActionBounds {
+        self.base.as_ref().unwrap_or(&self.actor).bounds
     }
 
     /// The preset's layout with this actor output.
@@ -43,6 +67,7 @@ impl PolicyConfig {
         Self {
             encoder: preset.encoder(),
             actor: preset.actor(output),
+            base: None,
         }
     }
 
@@ -52,10 +77,15 @@ impl PolicyConfig {
         self
     }
 
-    /// The preset whose layout this is, if any.
+    /// The preset whose encoder and actor layout this is, if any (a
+    /// residual policy's base is not part of the comparison).
     pub fn preset(&self) -> Option<NetworkPreset> {
+        let own = Self {
+            base: None,
+            ..self.clone()
+        };
         NetworkPreset::ALL.into_iter().find(|p| {
-            *self == Self::from_preset(*p, self.actor.output).with_bounds(self.actor.bounds)
+            own == Self::from_preset(*p, self.actor.output).with_bounds(self.actor.bounds)
         })
     }
 
@@ -69,9 +99,11 @@ impl PolicyConfig {
         self.encoder.input_size
     }
 
-    /// Number of parameters of encoder + actor.
+    /// Number of parameters of encoder + actor (+ base).
     pub fn num_params(&self) -> usize {
-        self.encoder.num_params() + self.actor.num_params()
+        self.encoder.num_params()
+            + self.actor.num_params()
+            + self.base.as_ref().map_or(0, ActorConfig::num_params)
     }
 
     /// Checks both parts and that they fit together.
@@ -88,6 +120,21 @@ impl PolicyConfig {
                 self.actor.feature_dim,
                 self.encoder.feature_dim()
             )));
+        }
+        if let Some(base) = &self.base {
+            base.validate()?;
+            if base.feature_dim != self.encoder.feature_dim() {
+                return Err(LearnError::InvalidConfig(format!(
+                    "base.feature_dim is {} but the encoder outputs {}",
+                    base.feature_dim,
+                    self.encoder.feature_dim()
+                )));
+            }
+            if self.actor.output != ActorOutput::Single {
+                return Err(LearnError::InvalidConfig(
+                    "a residual policy (with a base) needs a single-step actor".into(),
+                ));
+            }
         }
         Ok(())
     }
@@ -111,6 +158,7 @@ impl PolicyConfig {
         Policy {
             encoder: self.encoder.init(device),
             actor: self.actor.init(device),
+            base: self.base.as_ref().map(|b| b.init(device)),
         }
     }
 
@@ -121,13 +169,16 @@ impl PolicyConfig {
     }
 }
 
-/// Encoder + actor. Tensor names: `encoder.*`, `actor.*`.
+/// Encoder + actor (+ the frozen base of a residual policy). Tensor names:
+/// `encoder.*`, `actor.*` (`base.*`).
 #[derive(Module, Debug)]
 pub struct Policy {
     /// `g_phi`.
     pub encoder: Encoder,
-    /// `pi_theta`.
+    /// `pi_theta` (a residual policy's `pi_RL`).
     pub actor: Actor,
+    /// A residual policy's frozen `pi_base` ([`crate::residual_policy`]).
+    pub base: Option<Actor>,
 }
 
 impl Policy {
@@ -138,7 +189,8 @@ impl Policy {
     /// - `images`: `[batch, 48, H, H]`, `f32` in `[0, 1]`
     /// - `previous_action`: `[batch, 2]`
     /// - `robot_radius`: `[batch, 1]` (m)
-    /// - output: `[batch, T, 2]` (`T` = 8 or 1), within the action bounds
+    /// - output: `[batch, T, 2]` (`T` = 8 or 1; 1 for a residual policy),
+    ///   within the action bounds
     pub fn forward(
         &self,
         images: Tensor<4>,
@@ -146,7 +198,13 @@ impl Policy {
         robot_radius: Tensor<2>,
     ) -> Tensor<3> {
         let feature = self.encoder.forward(images);
-        self.actor.forward(feature, previous_action, robot_radius)
+        policy_actions(
+            &self.actor,
+            self.base.as_ref(),
+            feature,
+            previous_action,
+            robot_radius,
+        )
     }
 
     /// Runs one sample and returns the `T x (v, omega)` actions on the host.
@@ -183,6 +241,9 @@ impl Policy {
         let mut writer = CheckpointWriter::new(meta);
         writer.add_module("encoder", &self.encoder);
         writer.add_module("actor", &self.actor);
+        if let Some(base) = &self.base {
+            writer.add_module("base", base);
+        }
         writer.write(path)
     }
 
@@ -247,7 +308,18 @@ impl Policy {
         let policy = config.init(device);
         let encoder = checkpoint.load_module("encoder", policy.encoder)?;
         let actor = checkpoint.load_module("actor", policy.actor)?;
-        Ok((Policy { encoder, actor }, config))
+        let base = match policy.base {
+            Some(base) => Some(checkpoint.load_module("base", base)?),
+            None => None,
+        };
+        Ok((
+            Policy {
+                encoder,
+                actor,
+                base,
+            },
+            config,
+        ))
     }
 }
 
@@ -285,6 +357,7 @@ pub fn policy_config_of(checkpoint: &Checkpoint) -> Result<PolicyConfig, LearnEr
         })?;
     let missing: Vec<&str> = ["encoder", "actor"]
         .into_iter()
+        .chain(config.base.as_ref().map(|_| "base"))
         .filter(|g| !checkpoint.has_group(g))
         .collect();
     if !missing.is_empty() {
@@ -292,7 +365,7 @@ pub fn policy_config_of(checkpoint: &Checkpoint) -> Result<PolicyConfig, LearnEr
         return Err(LearnError::CorruptCheckpoint {
             path: checkpoint.path().to_path_buf(),
             reason: format!(
-                "it has no {} tensors: a policy needs both an encoder and an actor",
+                "it has no {} tensors: a policy needs an encoder and an actor (a residual policy also its base)",
                 names.join(" or ")
             ),
         });

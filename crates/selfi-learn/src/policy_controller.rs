@@ -49,7 +49,7 @@ impl PolicyController {
         Self {
             name: name.into(),
             stack: ObservationStack::new(config.input_size()),
-            bounds: config.actor.bounds,
+            bounds: config.action_bounds(),
             policy,
             config,
             device,

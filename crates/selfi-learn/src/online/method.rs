@@ -12,9 +12,10 @@ use burn::tensor::Device;
 
 use crate::actor::Actor;
 use crate::checkpoint::{Checkpoint, CheckpointWriter};
+use crate::encoder::Encoder;
 use crate::learn_error::LearnError;
 use crate::online::transition::Transition;
-use crate::policy::PolicyConfig;
+use crate::policy::{Policy, PolicyConfig};
 
 /// Header counter of [`ActorWeights`] holding the version.
 pub const ACTOR_VERSION_COUNTER: &str = "version";
@@ -130,6 +131,14 @@ pub trait Method: Send {
     /// A [`LearnError`] if serialisation fails.
     fn export_actor(&self) -> Result<ActorWeights, LearnError>;
 
+    /// The frozen base policy's actor the exported actor's output is added to
+    /// (Residual RL, [`crate::residual_policy`]; plain device, eval mode):
+    /// the robot gets it once with the encoder. `None` (the default) for every
+    /// method whose exported actor drives alone.
+    fn base_actor(&self) -> Option<Actor> {
+        None
+    }
+
     /// Adds every network, target network, optimizer state and counter to
     /// `writer` (all tensors under this method's own prefixes).
     ///
@@ -158,4 +167,28 @@ pub trait Method: Send {
     ///
     /// A [`LearnError`] naming the missing or mismatched tensor.
     fn load(&mut self, checkpoint: &Checkpoint) -> Result<(), LearnError>;
+}
+
+/// The policy the robot drives with `method`'s current actor: the frozen
+/// `encoder`, the exported actor and the method's residual base (if any),
+/// on `device` in eval mode, with its architecture (the exported header's).
+/// The robot starts with it (FastRLAP's fresh actor and Residual RL's
+/// residual policy are not `--init`'s policy) and the final
+/// `policy.safetensors` is it.
+///
+/// # Errors
+///
+/// As [`Method::export_actor`] and [`ActorWeights::load_actor`].
+pub fn method_policy(
+    method: &dyn Method,
+    encoder: Encoder,
+    device: &Device,
+) -> Result<(Policy, PolicyConfig), LearnError> {
+    let (actor, config) = method.export_actor()?.load_actor(device)?;
+    let policy = Policy {
+        encoder,
+        actor,
+        base: method.base_actor(),
+    };
+    Ok((policy, config))
 }

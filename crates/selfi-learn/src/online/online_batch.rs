@@ -141,6 +141,17 @@ impl<'a> OnlineBatch<'a> {
         )
     }
 
+    /// The executed first action `a_t = tau_t[0]`, `[B, 1, 2]` (what a
+    /// single-step critic sees).
+    pub fn action(&self, device: &Device) -> Tensor<3> {
+        let first: Vec<f32> = self
+            .plan
+            .chunks_exact(2 * HORIZON)
+            .flat_map(|plan| [plan[0], plan[1]])
+            .collect();
+        Tensor::from_data(TensorData::new(first, [self.len(), 1, 2]), device)
+    }
+
     /// `r_t`, `[B, 1]`.
     pub fn reward(&self, device: &Device) -> Tensor<2> {
         self.t2(&self.reward, 1, device)

@@ -172,8 +172,9 @@ fn mean<const D: usize>(t: Tensor<D>) -> f32 {
     t.mean().into_scalar::<f32>()
 }
 
-/// `param * scale`, as a fresh leaf with the parameter's id and grad setting.
-fn scale_param<const D: usize>(param: Param<Tensor<D>>, scale: f32) -> Param<Tensor<D>> {
+/// `param * scale`, as a fresh leaf with the parameter's id and grad setting
+/// (also Residual RL's near-zero residual).
+pub(crate) fn scale_param<const D: usize>(param: Param<Tensor<D>>, scale: f32) -> Param<Tensor<D>> {
     let value = param.val();
     let (device, shape) = (value.device(), value.dims());
     let values: Vec<f32> = host(value).into_iter().map(|v| v * scale).collect();

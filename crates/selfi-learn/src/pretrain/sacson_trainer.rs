@@ -206,7 +206,11 @@ impl SacsonTrainer {
         let policy = self.policy.clone();
         let encoder = checkpoint.load_module("encoder", policy.encoder)?;
         let actor = checkpoint.load_module("actor", policy.actor)?;
-        self.policy = Policy { encoder, actor };
+        self.policy = Policy {
+            encoder,
+            actor,
+            base: None,
+        };
         let optimizer = std::mem::replace(&mut self.optimizer, AdamConfig::new().init());
         self.optimizer = load_optimizer(checkpoint, "policy", optimizer)?;
         Ok(())

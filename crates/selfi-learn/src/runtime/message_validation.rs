@@ -41,7 +41,7 @@ impl MessageLimits {
     /// robot's default command bounds (a previous action may be the
     /// teleoperator's); the other limits take their defaults.
     pub fn for_policy(config: &PolicyConfig) -> Self {
-        let (a, r) = (config.actor.bounds, ActionBounds::default());
+        let (a, r) = (config.action_bounds(), ActionBounds::default());
         let bounds = ActionBounds {
             v_min: a.v_min.min(r.v_min),
             v_max: a.v_max.max(r.v_max),

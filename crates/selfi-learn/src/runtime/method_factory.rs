@@ -1,16 +1,24 @@
 //! Builds the configured online [`Method`]: the one place that knows every
-//! method (a new method is a new arm here and a new file in `online/`).
+//! method (a new method is a new arm here, a new file in `online/` and its
+//! [`OnlineMethod`] variant).
+//!
+//! What `--init` is depends on the method: the SACSoN policy (`selfi`,
+//! `sacson-ft*`), the TD3+BC checkpoint (`td3`, `fastrlap`), or the frozen
+//! base policy (`residual-rl`: pose-only, `residual-rl-sacson`: SACSoN);
+//! each method refuses a checkpoint of another kind, naming what it is.
 
 use burn::tensor::Device;
 
 use crate::checkpoint::Checkpoint;
-use crate::online::{Method, SacsonFinetune, Selfi};
+use crate::online::{Fastrlap, Method, ResidualBase, ResidualRl, SacsonFinetune, Selfi, Td3};
 use crate::pednet::PedNet;
 use crate::runtime::online_config::{OnlineConfig, OnlineMethod};
 use crate::runtime::runtime_error::RuntimeError;
 
-/// The method of `config`, starting from the actor of the policy checkpoint
-/// `init` (the SACSoN policy) with J's frozen `pednet`, on `device`.
+/// The method of `config`, starting from the checkpoint `init` (see the
+/// module docs) with J's frozen `pednet` (SELFI, SACSoN fine-tuning), on
+/// `device`. The TD3 baselines draw their fresh networks and smoothing noise
+/// from the run seed.
 ///
 /// # Errors
 ///
@@ -38,5 +46,31 @@ pub fn build_method(
                 device,
             )?)
         }
+        OnlineMethod::Td3 => Box::new(Td3::from_td3bc_checkpoint(
+            config.td3.clone(),
+            config.seed,
+            init,
+            device,
+        )?),
+        OnlineMethod::Fastrlap => Box::new(Fastrlap::from_td3bc_checkpoint(
+            config.td3.clone(),
+            config.seed,
+            init,
+            device,
+        )?),
+        OnlineMethod::ResidualRl => Box::new(ResidualRl::from_base_checkpoint(
+            ResidualBase::PoseOnly,
+            config.td3.clone(),
+            config.seed,
+            init,
+            device,
+        )?),
+        OnlineMethod::ResidualRlSacson => Box::new(ResidualRl::from_base_checkpoint(
+            ResidualBase::Sacson,
+            config.td3.clone(),
+            config.seed,
+            init,
+            device,
+        )?),
     })
 }

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::backend::DeviceKind;
 use crate::online::{
-    DEFAULT_REPLAY_CAPACITY, OfflineTransitionConfig, SacsonFinetuneConfig, SelfiConfig,
+    DEFAULT_REPLAY_CAPACITY, OfflineTransitionConfig, SacsonFinetuneConfig, SelfiConfig, Td3Config,
 };
 use crate::runtime::robot_role::RobotConfig;
 use crate::runtime::runtime_error::RuntimeError;
@@ -38,14 +38,29 @@ pub enum OnlineMethod {
     /// step on every `selfi.policy_delay`-th update, so the two methods
     /// differ only in the critic term of the actor objective.
     SacsonFtMatched,
+    /// TD3+BC → TD3 (SPEC S9.2): `--init` a `pretrain --method td3bc`
+    /// checkpoint; actor and critics fine-tuned by TD3 ([`crate::online::Td3`]).
+    Td3,
+    /// FastRLAP (SPEC S9.3): the TD3+BC checkpoint's encoder, actor and
+    /// critics from scratch by TD3 ([`crate::online::Fastrlap`]).
+    Fastrlap,
+    /// Residual RL (SPEC S9.4): `--init` the pose-only base policy, a TD3
+    /// residual on top ([`crate::online::ResidualRl`]).
+    ResidualRl,
+    /// Residual RL† (SPEC S9.5): the same on the SACSoN policy.
+    ResidualRlSacson,
 }
 
 impl OnlineMethod {
     /// Every method, in table order.
-    pub const ALL: [OnlineMethod; 3] = [
+    pub const ALL: [OnlineMethod; 7] = [
         OnlineMethod::Selfi,
         OnlineMethod::SacsonFt,
         OnlineMethod::SacsonFtMatched,
+        OnlineMethod::Td3,
+        OnlineMethod::Fastrlap,
+        OnlineMethod::ResidualRl,
+        OnlineMethod::ResidualRlSacson,
     ];
 
     /// Name on the command line, in checkpoints and tables.
@@ -54,6 +69,10 @@ impl OnlineMethod {
             OnlineMethod::Selfi => "selfi",
             OnlineMethod::SacsonFt => "sacson-ft",
             OnlineMethod::SacsonFtMatched => "sacson-ft-matched",
+            OnlineMethod::Td3 => "td3",
+            OnlineMethod::Fastrlap => "fastrlap",
+            OnlineMethod::ResidualRl => "residual-rl",
+            OnlineMethod::ResidualRlSacson => "residual-rl-sacson",
         }
     }
 }
@@ -72,8 +91,10 @@ impl FromStr for OnlineMethod {
             .into_iter()
             .find(|m| m.name() == s.trim())
             .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.into_iter().map(Self::name).collect();
                 RuntimeError::Config(format!(
-                    "method: unknown online method `{s}` (expected selfi, sacson-ft or sacson-ft-matched)"
+                    "method: unknown online method `{s}` (expected one of {})",
+                    names.join(", ")
                 ))
             })
     }
@@ -165,6 +186,9 @@ pub struct OnlineConfig {
     /// Batches of SACSoN fine-tuning (default: `76` online + `0` offline:
     /// SPEC S9.6 "on online data", SELFI's batch size).
     pub sacson_ft_batch: BatchComposition,
+    /// The TD3 baselines' hyperparameters and batches (methods `td3`,
+    /// `fastrlap`, `residual-rl`, `residual-rl-sacson`; default: SELFI's values).
+    pub td3: Td3Config,
     /// Write a checkpoint every this many robot control steps (default:
     /// `900`, five minutes of robot time) and at the end.
     pub checkpoint_every_steps: u64,
@@ -210,6 +234,7 @@ impl Default for OnlineConfig {
                 online: 76,
                 offline: 0,
             },
+            td3: Td3Config::default(),
             checkpoint_every_steps: 900,
             robot_timeout_s: 600.0,
             max_nonfinite_updates: 10,
@@ -229,6 +254,13 @@ impl OnlineConfig {
                 offline: self.selfi.offline_batch,
             },
             OnlineMethod::SacsonFt => self.sacson_ft_batch,
+            OnlineMethod::Td3
+            | OnlineMethod::Fastrlap
+            | OnlineMethod::ResidualRl
+            | OnlineMethod::ResidualRlSacson => BatchComposition {
+                online: self.td3.online_batch,
+                offline: self.td3.offline_batch,
+            },
         }
     }
 
@@ -274,6 +306,10 @@ impl OnlineConfig {
                 .selfi
                 .validate()
                 .and_then(|()| self.sacson_ft_config().validate()),
+            OnlineMethod::Td3
+            | OnlineMethod::Fastrlap
+            | OnlineMethod::ResidualRl
+            | OnlineMethod::ResidualRlSacson => self.td3.validate(),
         }
         .map_err(|e| RuntimeError::Config(e.to_string()))?;
         let b = self.batch();
@@ -283,6 +319,10 @@ impl OnlineConfig {
                 match self.method {
                     OnlineMethod::Selfi | OnlineMethod::SacsonFtMatched => "selfi.online_batch",
                     OnlineMethod::SacsonFt => "sacson_ft_batch.online",
+                    OnlineMethod::Td3
+                    | OnlineMethod::Fastrlap
+                    | OnlineMethod::ResidualRl
+                    | OnlineMethod::ResidualRlSacson => "td3.online_batch",
                 }
             ));
         }
@@ -304,6 +344,13 @@ impl OnlineConfig {
                 },
             ),
             ("sacson_ft_batch", self.sacson_ft_batch),
+            (
+                "td3.online_batch / td3.offline_batch",
+                BatchComposition {
+                    online: self.td3.online_batch,
+                    offline: self.td3.offline_batch,
+                },
+            ),
         ] {
             if batch.online > MAX_BATCH || batch.offline > MAX_BATCH {
                 return bad(format!(
@@ -409,6 +456,25 @@ mod tests {
             "sacson-ft".parse::<OnlineMethod>().unwrap(),
             OnlineMethod::SacsonFt
         );
-        assert!("td3".parse::<OnlineMethod>().is_err());
+        assert!("td4".parse::<OnlineMethod>().is_err());
+        for m in OnlineMethod::ALL {
+            assert_eq!(m.name().parse::<OnlineMethod>().unwrap(), m);
+        }
+        let c = OnlineConfig {
+            method: OnlineMethod::Fastrlap,
+            ..OnlineConfig::default()
+        };
+        c.validate().unwrap();
+        assert_eq!(
+            c.batch(),
+            BatchComposition {
+                online: 38,
+                offline: 38
+            }
+        );
+        let mut c = c;
+        c.td3.noise_clip = -1.0;
+        let err = c.validate().unwrap_err().to_string();
+        assert!(err.contains("td3.noise_clip"), "{err}");
     }
 }

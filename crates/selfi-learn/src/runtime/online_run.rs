@@ -59,7 +59,7 @@ use serde::Serialize;
 
 use crate::backend::cpu_device;
 use crate::checkpoint::Checkpoint;
-use crate::online::{Method, ReplayBuffer, Transition, offline_transitions};
+use crate::online::{Method, ReplayBuffer, Transition, method_policy, offline_transitions};
 use crate::policy::{Policy, PolicyConfig};
 use crate::policy_controller::PolicyController;
 use crate::pretrain::train_state::{first_difference, lookup};
@@ -295,6 +295,9 @@ fn load_inputs(
     };
     let method = build_method(config, &init, pednet, &device)
         .map_err(|e| input_error("--init", &paths.init, e))?;
+    // The robot starts with the method's own actor (FastRLAP's fresh one,
+    // Residual RL's residual policy over its base), not --init's.
+    let (policy, policy_config) = method_policy(&*method, policy.encoder, &cpu)?;
     let offline = match &paths.data {
         Some(dir) => {
             let data = LoadedDataset::load(dir).map_err(|e| input_error("--data", dir, e))?;
@@ -585,7 +588,11 @@ fn run_loaded(
     let final_version = weights.version;
     let cpu = cpu_device();
     let (actor, _) = weights.load_actor(&cpu)?;
-    let final_policy = Policy { encoder, actor };
+    let final_policy = Policy {
+        encoder,
+        actor,
+        base: method.base_actor(),
+    };
     final_policy.save(
         &out.join(files::POLICY),
         policy_config

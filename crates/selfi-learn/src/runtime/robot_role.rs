@@ -18,7 +18,9 @@
 //!    until the learner has processed tick `n - latency` and swap to the
 //!    newest weights published at or before it;
 //! 5. at a checkpoint step, hand a [`RobotSnapshot`] to the checkpointer;
-//! 6. autonomous step: plan `tau = pi(g_phi(s_n), a_{n-1}, r_r)`, add
+//! 6. autonomous step: plan `tau = pi(g_phi(s_n), a_{n-1}, r_r)` (a
+//!    residual policy: `clip(pi_base(.)_0 + pi_RL(.))`,
+//!    [`crate::residual_policy`]), add
 //!    Gaussian noise to the first action only, clamp it to the bounds,
 //!    execute it (the harness steps the robot);
 //! 7. after the step: the transition `(s_n, tau_n, r_n)` with the online
@@ -67,6 +69,7 @@ use crate::objective::ObjectiveSample;
 use crate::observation_stack::ObservationStack;
 use crate::online::{ActorWeights, Transition, TransitionSource};
 use crate::policy::{Policy, PolicyConfig};
+use crate::residual_policy::policy_actions;
 use crate::runtime::link::{LinkError, RobotLink};
 use crate::runtime::message_validation::Rejection;
 use crate::runtime::messages::{LearnerMessage, RobotStatus, SCHEMA_VERSION, WeightsMessage};
@@ -244,6 +247,8 @@ pub struct RobotRole<L: RobotLink> {
     policy_config: PolicyConfig,
     encoder: Encoder,
     actor: Actor,
+    /// A residual policy's frozen base (fixed for the run; only `actor` is swapped).
+    base: Option<Actor>,
     bounds: ActionBounds,
     reward: OnlineReward,
     stack: ObservationStack,
@@ -329,10 +334,11 @@ impl<L: RobotLink> RobotRole<L> {
             sync,
             seed,
             stack: ObservationStack::new(policy_config.input_size()),
-            bounds: policy_config.actor.bounds,
+            bounds: policy_config.action_bounds(),
             policy_config,
             encoder: policy.encoder,
             actor: policy.actor,
+            base: policy.base,
             device,
             reward,
             actor_weights: None,
@@ -646,16 +652,15 @@ impl<L: RobotLink> RobotRole<L> {
             .map_err(|e| LearnError::InvalidObservation(format!("encoder output: {e:?}")))
     }
 
-    /// The actor's plan for a feature (single-action actors repeat their action).
+    /// The actor's plan for a feature (single-action actors, residual
+    /// policies included, repeat their action).
     fn plan(&self, features: &[f32], prev_action: [f32; 2]) -> [[f32; 2]; HORIZON] {
         let d = &self.device;
         let f = Tensor::<2>::from_data(TensorData::new(features.to_vec(), [1, features.len()]), d);
         let prev = Tensor::<2>::from_data(TensorData::new(prev_action.to_vec(), [1, 2]), d);
         let radius =
             Tensor::<2>::from_data(TensorData::new(vec![self.config.robot_radius], [1, 1]), d);
-        let values = self
-            .actor
-            .forward(f, prev, radius)
+        let values = policy_actions(&self.actor, self.base.as_ref(), f, prev, radius)
             .into_data()
             .convert::<f32>()
             .try_to_vec::<f32>()
@@ -843,6 +848,13 @@ fn load_actor(
             "actor architecture {} differs from the robot's {}",
             serde_json::to_string(&config.actor).unwrap_or_default(),
             serde_json::to_string(&expected.actor).unwrap_or_default()
+        )));
+    }
+    if config.base != expected.base {
+        return Err(corrupt(format!(
+            "residual base {} differs from the robot's {}",
+            serde_json::to_string(&config.base).unwrap_or_default(),
+            serde_json::to_string(&expected.base).unwrap_or_default()
         )));
     }
     Ok(actor)
