@@ -35,6 +35,10 @@ pub enum Command {
     Pretrain(PretrainArgs),
     /// Online training (SELFI or SACSoN fine-tuning) on the simulator, then evaluation laps.
     Train(TrainArgs),
+    /// Run a grid of methods x scenarios x seeds from a TOML file (resumable), one run directory per cell.
+    Grid(GridArgs),
+    /// The paper's tables, training curves, contacts and claim verdicts of a grid directory.
+    Report(ReportArgs),
     /// Write a small inference copy of a checkpoint (chosen tensor groups, f16 or f32).
     Export(ExportArgs),
     /// Linear probe of a policy checkpoint's frozen encoder: distance to the nearest obstacle and pedestrian.
@@ -282,4 +286,30 @@ pub struct TrainArgs {
     /// Skip the counterfactual crowd of the evaluation (no pedestrian-disturbance metric).
     #[arg(long)]
     pub no_counterfactual: bool,
+}
+
+/// `selfi grid`.
+#[derive(Debug, Args)]
+pub struct GridArgs {
+    /// Grid file (TOML: name, seeds, scenarios, laps, init/pednet/data, [[methods]]; see `grids/table1.toml`).
+    pub grid: PathBuf,
+    /// Grid directory: new, empty, or one this grid was started in (then finished cells are skipped and killed ones resumed).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Cells run at the same time (default: 2).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Print the command of every cell still to run, and run nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+/// `selfi report`.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Grid directory written by `selfi grid`.
+    pub grid_dir: PathBuf,
+    /// Where to write the report (default: GRID_DIR/report).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }

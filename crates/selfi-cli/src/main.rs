@@ -29,6 +29,8 @@ fn main() {
         cli::Command::Collect(a) => commands::collect::run(a),
         cli::Command::Pretrain(a) => commands::pretrain::run(a),
         cli::Command::Train(a) => commands::train::run(a),
+        cli::Command::Grid(a) => commands::grid::run(a),
+        cli::Command::Report(a) => commands::report::run(a),
         cli::Command::Export(a) => commands::export::run(a),
         cli::Command::Probe(a) => commands::probe::run(a),
     };

@@ -12,6 +12,7 @@ pub mod episode;
 pub mod evaluation;
 pub mod figures;
 pub mod geometry;
+pub mod grid;
 pub mod harness_error;
 pub mod intervention;
 pub mod jerk;
