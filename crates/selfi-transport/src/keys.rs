@@ -8,6 +8,10 @@
 //! | `selfi/<fleet>/policy/actor` | the learner | actor weights |
 //! | `selfi/<fleet>/learner/status` | the learner | learner status |
 //!
+//! Liveliness tokens (no payload; each side sees the other come and go):
+//! `selfi/<fleet>/learner/alive` (the learner) and
+//! `selfi/<fleet>/<robot_id>/alive` (robot `robot_id`).
+//!
 //! A fleet name is 1 to [`MAX_FLEET_NAME_LEN`] characters among `a-z`,
 //! `0-9`, `-` and `_`, starting with a letter or a digit, so it is one
 //! key-expression chunk with no Zenoh wildcard or reserved character in it
@@ -202,6 +206,33 @@ pub fn all_robot_status(fleet: &FleetName) -> String {
     format!("{PREFIX}/{fleet}/*/status")
 }
 
+/// Liveliness token of the fleet's learner: `selfi/<fleet>/learner/alive`.
+pub fn learner_alive(fleet: &FleetName) -> String {
+    format!("{PREFIX}/{fleet}/learner/alive")
+}
+
+/// Liveliness token of robot `robot_id`: `selfi/<fleet>/<robot_id>/alive`.
+pub fn robot_alive(fleet: &FleetName, robot_id: u32) -> String {
+    format!("{PREFIX}/{fleet}/{robot_id}/alive")
+}
+
+/// What the learner watches for robots: `selfi/<fleet>/*/alive` (it also
+/// matches the learner's own token, which [`alive_robot_id`] tells apart).
+pub fn all_alive(fleet: &FleetName) -> String {
+    format!("{PREFIX}/{fleet}/*/alive")
+}
+
+/// The robot whose liveliness token `key` is (`None`: not a robot's token
+/// of `fleet`, e.g. the learner's).
+pub fn alive_robot_id(fleet: &FleetName, key: &str) -> Option<u32> {
+    let rest = key
+        .strip_prefix(PREFIX)?
+        .strip_prefix('/')?
+        .strip_prefix(fleet.as_str())?
+        .strip_prefix('/')?;
+    parse_robot_id(rest.strip_suffix("/alive")?).ok()
+}
+
 /// One concrete key expression, parsed.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub enum Key {
@@ -318,6 +349,20 @@ mod tests {
         assert_eq!(learner_status(&f), "selfi/lab-1/learner/status");
         assert_eq!(all_transitions(&f), "selfi/lab-1/*/transitions");
         assert_eq!(all_robot_status(&f), "selfi/lab-1/*/status");
+        assert_eq!(learner_alive(&f), "selfi/lab-1/learner/alive");
+        assert_eq!(robot_alive(&f, 3), "selfi/lab-1/3/alive");
+        assert_eq!(all_alive(&f), "selfi/lab-1/*/alive");
+    }
+
+    #[test]
+    fn liveliness_tokens_name_their_robot_and_not_the_learner() {
+        let f = lab();
+        assert_eq!(alive_robot_id(&f, &robot_alive(&f, 42)), Some(42));
+        assert_eq!(alive_robot_id(&f, &learner_alive(&f)), None);
+        let other = FleetName::new("lab-2").unwrap();
+        assert_eq!(alive_robot_id(&f, &robot_alive(&other, 1)), None);
+        assert_eq!(alive_robot_id(&f, "selfi/lab-1/07/alive"), None);
+        assert_eq!(alive_robot_id(&f, "selfi/lab-1/7/status"), None);
     }
 
     #[test]

@@ -25,13 +25,19 @@
 //!   runs on every received buffer. Every refusal is a [`WireError`] with a
 //!   stable [`WireError::kind`] for drop counters.
 //!
-//! **Not yet here.** The Zenoh link itself (`zenoh_link.rs`, implementing
-//! `RobotLink` and `LearnerLink` on these keys with [`WireReceiver`], plus
-//! liveliness tokens, the on-disk spool and reconnects) comes in a later
-//! change, together with the `zenoh` dependency, so that this crate builds
-//! quickly and without network code until then. It will slot in beside
-//! [`wire_receiver`] without changing the format.
+//! - [`zenoh_link`]: `RobotLink` and `LearnerLink` over Zenoh (the only
+//!   module that uses it): peer mode on explicit `tcp/<host>:<port>`
+//!   endpoints by default (multicast scouting off, no router), a router in
+//!   client mode by [`ZenohOptions`]; liveliness tokens
+//!   (`selfi/<fleet>/learner/alive`, `selfi/<fleet>/<robot_id>/alive`) so
+//!   each side sees the other come and go; every received buffer through
+//!   [`WireReceiver`], refusals counted in `LinkStats` and logged; the
+//!   learner drops repeated (robot id, sequence) pairs and counts gaps.
 //!
+//! **Not yet here.** The robot's on-disk spool of unsent transitions (a
+//! robot without a learner keeps driving, and what it sends meanwhile is
+//! counted as unsent, not kept), mutual TLS and access control.
+
 //! Fuzzing: `tests/wire_fuzz.rs` runs seeded mutated and random buffers
 //! through the decoder and the receiver (see its header for the families,
 //! the measured rate and `SELFI_FUZZ_ITERS` for long runs); there is no
@@ -50,6 +56,7 @@ pub mod wire;
 pub mod wire_error;
 pub mod wire_limits;
 pub mod wire_receiver;
+pub mod zenoh_link;
 
 pub use buffer_writer::write_buffer;
 pub use checksum::{ChecksumTensor, checksum_hex, message_checksum};
@@ -63,3 +70,6 @@ pub use wire::{
 pub use wire_error::WireError;
 pub use wire_limits::WireLimits;
 pub use wire_receiver::WireReceiver;
+pub use zenoh_link::{
+    Endpoint, SessionMode, ZenohLearnerLink, ZenohLinkError, ZenohOptions, ZenohRobotLink,
+};
