@@ -35,6 +35,10 @@ pub enum Command {
     Pretrain(PretrainArgs),
     /// Online training (SELFI or SACSoN fine-tuning) on the simulator, then evaluation laps.
     Train(TrainArgs),
+    /// The learner of a fleet over Zenoh: robots in other processes or on other machines stream to it.
+    Learner(LearnerArgs),
+    /// One robot of a fleet over Zenoh: drives on the simulator, streams to the fleet's learner.
+    Robot(RobotArgs),
     /// Run a grid of methods x scenarios x seeds from a TOML file (resumable), one run directory per cell.
     Grid(GridArgs),
     /// The paper's tables, training curves, contacts and claim verdicts of a grid directory.
@@ -286,6 +290,103 @@ pub struct TrainArgs {
     /// Skip the counterfactual crowd of the evaluation (no pedestrian-disturbance metric).
     #[arg(long)]
     pub no_counterfactual: bool,
+    /// `in-process` (default: both roles in this process) or `zenoh`: `selfi learner` and `selfi robot` as child processes in lock step over loopback (no evaluation laps).
+    #[arg(long, default_value = "in-process")]
+    pub transport: String,
+}
+
+/// Where a networked command joins the Zenoh network.
+#[derive(Debug, Args, Clone)]
+pub struct NetworkArgs {
+    /// Fleet name: a-z, 0-9, `-`, `_` (namespaces every key, so fleets can share a network).
+    #[arg(long)]
+    pub fleet: String,
+    /// `peer` (default: learner and robots talk directly) or `client` (through a Zenoh router at --connect).
+    #[arg(long, default_value = "peer")]
+    pub mode: String,
+    /// Multicast scouting on the local network (default: off; explicit endpoints only).
+    #[arg(long)]
+    pub multicast_scouting: bool,
+}
+
+/// `selfi learner`.
+#[derive(Debug, Args)]
+pub struct LearnerArgs {
+    #[command(flatten)]
+    pub network: NetworkArgs,
+    /// Endpoint to listen on for robots, `tcp/<host>:<port>` (repeatable; default `tcp/127.0.0.1:7447` in peer mode).
+    #[arg(long)]
+    pub listen: Vec<String>,
+    /// Endpoint to connect to: a router (client mode) or another peer (repeatable).
+    #[arg(long)]
+    pub connect: Vec<String>,
+    /// Robots in the fleet: the run ends when this many have finished (default: 1).
+    #[arg(long, default_value_t = std::num::NonZeroUsize::MIN)]
+    pub robots: std::num::NonZeroUsize,
+    /// Lock step: take transitions in (robot id, sequence) order at fixed points, bit-for-bit reproducible (robots need --lock-step too).
+    #[arg(long)]
+    pub lock_step: bool,
+    /// `selfi` (default), `sacson-ft` or `sacson-ft-matched` (as `selfi train`).
+    #[arg(long)]
+    pub method: Option<String>,
+    /// Policy checkpoint to start from (the SACSoN policy from `selfi pretrain --method sacson`).
+    #[arg(long)]
+    pub init: PathBuf,
+    /// PedNet checkpoint for J's pedestrian term (from `selfi pretrain --method pednet`).
+    #[arg(long)]
+    pub pednet: Option<PathBuf>,
+    /// HuRoN-sim dataset for the offline half of each batch (default: online data only).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Seed of the batches and the critic initialisation (default: 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Run directory (must be new or empty).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// TOML file with a full or partial `OnlineConfig` (schedule, method); flags override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+/// `selfi robot`.
+#[derive(Debug, Args)]
+pub struct RobotArgs {
+    #[command(flatten)]
+    pub network: NetworkArgs,
+    /// The learner's endpoint (or a router's), `tcp/<host>:<port>` (repeatable; default `tcp/127.0.0.1:7447`).
+    #[arg(long)]
+    pub connect: Vec<String>,
+    /// This robot's id in the fleet (0 to 4294967295, unique in the fleet).
+    #[arg(long)]
+    pub robot_id: u32,
+    /// Built-in scenario (`env1`, `env2`, `env3`) or a path to a TOML/JSON file (default: env1).
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Seed of this robot's episode and exploration noise (default: 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Policy checkpoint the robot starts with (frozen encoder + initial actor; the learner's --init).
+    #[arg(long)]
+    pub init: PathBuf,
+    /// Training laps (default: 15).
+    #[arg(long)]
+    pub laps: Option<usize>,
+    /// Run directory (must be new or empty).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Lock step: wait at every step for the learner's schedule (the learner needs --lock-step too).
+    #[arg(long)]
+    pub lock_step: bool,
+    /// How long to wait for the learner to appear before giving up (s; default: 120).
+    #[arg(long, default_value_t = 120.0)]
+    pub wait_for_learner: f32,
+    /// TOML file with a full or partial `OnlineConfig` (schedule, episode, robot); flags override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Camera preset `tiny`, `cpu` or `paper` (default: the one matching the policy).
+    #[arg(long)]
+    pub preset: Option<String>,
 }
 
 /// `selfi grid`.

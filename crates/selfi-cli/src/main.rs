@@ -8,13 +8,17 @@ mod progress;
 
 use clap::Parser;
 
+/// The log filter without `--log` or RUST_LOG: ours at `info`, Zenoh's
+/// session chatter only from `warn` up.
+const DEFAULT_LOG: &str = "info,zenoh=warn,zenoh_transport=warn,zenoh_link_tcp=warn";
+
 fn main() {
     let cli = cli::Cli::parse();
     let filter = cli
         .log
         .clone()
         .or_else(|| std::env::var("RUST_LOG").ok())
-        .unwrap_or_else(|| "info".to_string());
+        .unwrap_or_else(|| DEFAULT_LOG.to_string());
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::new(filter))
         .with_writer(std::io::stderr)
@@ -29,6 +33,8 @@ fn main() {
         cli::Command::Collect(a) => commands::collect::run(a),
         cli::Command::Pretrain(a) => commands::pretrain::run(a),
         cli::Command::Train(a) => commands::train::run(a),
+        cli::Command::Learner(a) => commands::learner::run(a),
+        cli::Command::Robot(a) => commands::robot::run(a),
         cli::Command::Grid(a) => commands::grid::run(a),
         cli::Command::Report(a) => commands::report::run(a),
         cli::Command::Export(a) => commands::export::run(a),

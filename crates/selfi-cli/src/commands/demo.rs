@@ -165,6 +165,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         preset: None,
         eval_laps: Some(args.eval_laps),
         no_counterfactual: false,
+        transport: "in-process".into(),
     })?;
 
     stage(5, "before / after", &started);

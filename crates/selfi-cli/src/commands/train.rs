@@ -137,7 +137,11 @@ fn print_report(config: &OnlineConfig, report: &OnlineReport) {
 
 /// Runs `selfi train`.
 pub fn run(args: TrainArgs) -> Result<()> {
-    train(&args).map(|_| ())
+    match args.transport.as_str() {
+        "in-process" => train(&args).map(|_| ()),
+        "zenoh" => crate::commands::train_over_zenoh::run(&args),
+        other => anyhow::bail!("--transport `{other}`: expected `in-process` or `zenoh`"),
+    }
 }
 
 /// `selfi train` as a library call (the demo uses it): the resolved

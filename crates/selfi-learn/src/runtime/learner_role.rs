@@ -221,14 +221,27 @@ impl<L: LearnerLink> LearnerRole<L> {
             >= self.config.online_batch + self.config.offline_batch
     }
 
-    /// The updates due at tick `status.steps`, their weights, then the status.
+    /// The updates due at tick `status.steps` of one robot, their weights,
+    /// then the status.
     ///
     /// # Errors
     ///
     /// A [`RuntimeError`] from the method or the link.
     pub fn on_status(&mut self, status: &RobotStatus) -> Result<(), RuntimeError> {
-        let tick = status.steps;
-        let due = self.schedule.updates_due(tick);
+        self.on_fleet_tick(status.steps, status.steps)
+    }
+
+    /// The updates due once the fleet has done `fleet_steps` robot steps
+    /// in all, their weights (tagged with `tick`), then a status saying
+    /// that `tick` is processed. One robot: `fleet_steps = tick`
+    /// ([`LearnerRole::on_status`]); a fleet in lock step: every robot has
+    /// reached its step `tick` ([`crate::runtime::fleet_learner`]).
+    ///
+    /// # Errors
+    ///
+    /// A [`RuntimeError`] from the method or the link.
+    pub fn on_fleet_tick(&mut self, tick: u64, fleet_steps: u64) -> Result<(), RuntimeError> {
+        let due = self.schedule.updates_due(fleet_steps);
         while self.method.updates() < due {
             if !self.can_sample() {
                 self.progress.deferred_ticks += 1;

@@ -227,12 +227,12 @@ pub fn run_online_training(
 }
 
 /// Everything loaded before the run directory is touched.
-struct Inputs {
-    scenario: Scenario,
-    policy: Policy,
-    policy_config: PolicyConfig,
-    method: Box<dyn Method>,
-    buffer: ReplayBuffer,
+pub(crate) struct Inputs {
+    pub(crate) scenario: Scenario,
+    pub(crate) policy: Policy,
+    pub(crate) policy_config: PolicyConfig,
+    pub(crate) method: Box<dyn Method>,
+    pub(crate) buffer: ReplayBuffer,
 }
 
 fn input_error(what: &'static str, path: &Path, reason: impl ToString) -> RuntimeError {
@@ -244,7 +244,7 @@ fn input_error(what: &'static str, path: &Path, reason: impl ToString) -> Runtim
 }
 
 /// Step 1 of the module docs.
-fn load_inputs(
+pub(crate) fn load_inputs(
     config: &OnlineConfig,
     paths: &OnlinePaths,
     progress: &mut dyn FnMut(OnlineProgress),
@@ -684,7 +684,7 @@ pub fn evaluation_config(config: &OnlineConfig) -> EvalConfig {
 }
 
 /// Writes `updates.csv`: `update,tick` then the method's columns.
-fn write_updates_csv(
+pub(crate) fn write_updates_csv(
     path: &Path,
     progress: &crate::runtime::learner_role::LearnerProgress,
 ) -> Result<(), RuntimeError> {
