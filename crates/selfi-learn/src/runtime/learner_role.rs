@@ -8,9 +8,10 @@
 //! buffer contents in every run of one seed. The batch of update `k` is drawn
 //! with `ChaCha8Rng` seeded from the run seed, stream `k` — a function of
 //! `(seed, k)` and the buffer alone, so a resumed learner needs no saved RNG
-//! position. The schedule's clock is one robot's step count; a fleet
-//! (several robots on one learner) drives it with whichever status comes
-//! last and is not deterministic.
+//! position. [`LearnerRole::run`]'s clock is one robot's step count; the
+//! learner of a fleet ([`crate::runtime::fleet_learner`]) counts the whole
+//! fleet's steps through [`LearnerRole::on_fleet_tick`], deterministically
+//! in lock step.
 
 use std::time::Duration;
 

@@ -14,16 +14,17 @@
 //! `tracing::warn!` and dropped; receiving never panics on message content.
 //!
 //! **Implementations.** [`crate::runtime::in_process`] is the embedded
-//! default (std channels, both roles in one process). A networked transport
-//! belongs in its own crate so that `selfi-learn` stays free of it: a Zenoh
-//! implementation would publish [`crate::runtime::messages`] values
-//! (serialised, e.g. with serde + safetensors for the weights) on the key
-//! expressions of [`crate::runtime::messages::keys`] —
-//! `selfi/<robot_id>/transitions`, `selfi/<robot_id>/status`,
-//! `selfi/policy/actor`, `selfi/learner/status` — deserialise on receipt,
-//! run the same validation, and add what a network needs (a size limit
-//! before deserialising, a bounded on-disk queue of unsent transitions on
-//! the robot, reconnects). The roles do not change.
+//! default (std channels, both roles in one process). The networked one is
+//! in its own crate so that `selfi-learn` stays free of it:
+//! `selfi_transport::zenoh_link` publishes [`crate::runtime::messages`]
+//! values as safetensors buffers on key expressions namespaced by fleet
+//! (`selfi/<fleet>/<robot_id>/transitions`, `.../status`,
+//! `selfi/<fleet>/policy/actor`, `selfi/<fleet>/learner/status`), checks
+//! a size limit before deserialising, runs the same validation on receipt,
+//! and watches liveliness tokens. [`crate::runtime::robot_run`] and
+//! [`crate::runtime::learner_run`] run each role alone over any link. Not
+//! yet there: a bounded on-disk queue of unsent transitions on the robot,
+//! and resending them on reconnect. The roles do not change.
 
 use std::collections::BTreeMap;
 use std::time::Duration;
