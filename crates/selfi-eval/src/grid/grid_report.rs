@@ -543,13 +543,7 @@ impl GridResults {
                 })
                 .collect();
             let stat = MetricStat::of(claim.metric, &diffs);
-            let outcome = match (stat.mean, stat.ci95) {
-                (None, _) => Outcome::NotMeasured,
-                (Some(_), None) => Outcome::NoInterval,
-                (Some(m), Some(h)) if m - h > 0.0 => Outcome::Supported,
-                (Some(m), Some(h)) if m + h < 0.0 => Outcome::Contradicted,
-                _ => Outcome::NotSeparated,
-            };
+            let outcome = Outcome::of(&stat);
             verdicts.push(ClaimVerdict {
                 claim,
                 better: self.spec.methods[better].name.clone(),
@@ -613,6 +607,17 @@ pub enum Outcome {
 }
 
 impl Outcome {
+    /// What the interval of an advantage (positive favours the claim) says.
+    pub fn of(advantage: &MetricStat) -> Self {
+        match (advantage.mean, advantage.ci95) {
+            (None, _) => Outcome::NotMeasured,
+            (Some(_), None) => Outcome::NoInterval,
+            (Some(m), Some(h)) if m - h > 0.0 => Outcome::Supported,
+            (Some(m), Some(h)) if m + h < 0.0 => Outcome::Contradicted,
+            _ => Outcome::NotSeparated,
+        }
+    }
+
     /// Word used in the report.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -857,4 +862,29 @@ fn paper_metric(values: &[f64], table_i: bool, metric: &str) -> Option<f64> {
         &TABLE_II_METRICS
     };
     names.iter().position(|m| *m == metric).map(|k| values[k])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_claim_is_supported_only_when_its_whole_interval_favours_it() {
+        let of = |v: &[f64]| Outcome::of(&MetricStat::of("Int", v));
+        assert_eq!(of(&[1.0, 1.2, 0.9]), Outcome::Supported);
+        assert_eq!(of(&[-1.0, -1.2, -0.9]), Outcome::Contradicted);
+        assert_eq!(of(&[1.0, -0.5, 0.3]), Outcome::NotSeparated);
+        assert_eq!(of(&[2.0]), Outcome::NoInterval);
+        assert_eq!(of(&[]), Outcome::NotMeasured);
+    }
+
+    #[test]
+    fn the_all_scenarios_mean_averages_each_key_over_the_scenarios_that_have_it() {
+        let a = Values::from([("Int".to_owned(), 2.0), ("IDV".to_owned(), 10.0)]);
+        let b = Values::from([("Int".to_owned(), 4.0)]);
+        let m = mean_values(&[a, b]);
+        assert_eq!(m["Int"], 3.0);
+        // A key one scenario lacks averages the scenarios that have it.
+        assert_eq!(m["IDV"], 10.0);
+    }
 }
