@@ -36,7 +36,9 @@ use crate::learn_error::LearnError;
 use crate::online::actor_objective::policy_checkpoint_actor;
 use crate::online::method::{ActorWeights, Method, UpdateStats};
 use crate::online::selfi::scale_param;
-use crate::online::td3_agent::{Td3Agent, Td3Start, expect_init_method, fresh_single_step_actor};
+use crate::online::td3_agent::{
+    Td3Agent, Td3Start, delegate_to_td3_agent, expect_init_method, fresh_single_step_actor,
+};
 use crate::online::td3_config::Td3Config;
 use crate::online::transition::Transition;
 use crate::residual_policy::residual_bounds;
@@ -141,31 +143,9 @@ impl Method for ResidualRl {
         self.base_kind.method_name()
     }
 
-    fn updates(&self) -> u64 {
-        self.agent.updates()
-    }
-
-    fn update(&mut self, batch: &[&Transition]) -> Result<UpdateStats, LearnError> {
-        self.agent.update(batch)
-    }
-
-    fn export_actor(&self) -> Result<ActorWeights, LearnError> {
-        self.agent.export_actor()
-    }
-
     fn base_actor(&self) -> Option<Actor> {
         self.agent.base().cloned()
     }
 
-    fn save(&self, writer: &mut CheckpointWriter) -> Result<(), LearnError> {
-        self.agent.save(writer)
-    }
-
-    fn critic_values(&self, transitions: &[&Transition]) -> Result<Option<Vec<f32>>, LearnError> {
-        self.agent.critic_values(transitions).map(Some)
-    }
-
-    fn load(&mut self, checkpoint: &Checkpoint) -> Result<(), LearnError> {
-        self.agent.load(checkpoint)
-    }
+    delegate_to_td3_agent!();
 }

@@ -27,7 +27,7 @@ use crate::critic::CriticConfig;
 use crate::learn_error::LearnError;
 use crate::online::actor_objective::policy_checkpoint_actor;
 use crate::online::method::{ActorWeights, Method, UpdateStats};
-use crate::online::td3_agent::{Td3Agent, Td3Start, expect_init_method};
+use crate::online::td3_agent::{Td3Agent, Td3Start, delegate_to_td3_agent, expect_init_method};
 use crate::online::td3_config::Td3Config;
 use crate::online::transition::Transition;
 
@@ -97,27 +97,5 @@ impl Method for Td3 {
         Self::NAME
     }
 
-    fn updates(&self) -> u64 {
-        self.agent.updates()
-    }
-
-    fn update(&mut self, batch: &[&Transition]) -> Result<UpdateStats, LearnError> {
-        self.agent.update(batch)
-    }
-
-    fn export_actor(&self) -> Result<ActorWeights, LearnError> {
-        self.agent.export_actor()
-    }
-
-    fn save(&self, writer: &mut CheckpointWriter) -> Result<(), LearnError> {
-        self.agent.save(writer)
-    }
-
-    fn critic_values(&self, transitions: &[&Transition]) -> Result<Option<Vec<f32>>, LearnError> {
-        self.agent.critic_values(transitions).map(Some)
-    }
-
-    fn load(&mut self, checkpoint: &Checkpoint) -> Result<(), LearnError> {
-        self.agent.load(checkpoint)
-    }
+    delegate_to_td3_agent!();
 }

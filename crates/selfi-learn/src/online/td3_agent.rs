@@ -575,3 +575,39 @@ impl Td3Agent {
         Ok(())
     }
 }
+
+/// The `Method` items every TD3 baseline forwards to its `agent: Td3Agent`
+/// field unchanged (`updates`, `update`, `export_actor`, `save`,
+/// `critic_values`, `load`); a method writes `name` (and anything it does
+/// differently) itself and this inside its `impl Method`.
+macro_rules! delegate_to_td3_agent {
+    () => {
+        fn updates(&self) -> u64 {
+            self.agent.updates()
+        }
+
+        fn update(&mut self, batch: &[&Transition]) -> Result<UpdateStats, LearnError> {
+            self.agent.update(batch)
+        }
+
+        fn export_actor(&self) -> Result<ActorWeights, LearnError> {
+            self.agent.export_actor()
+        }
+
+        fn save(&self, writer: &mut CheckpointWriter) -> Result<(), LearnError> {
+            self.agent.save(writer)
+        }
+
+        fn critic_values(
+            &self,
+            transitions: &[&Transition],
+        ) -> Result<Option<Vec<f32>>, LearnError> {
+            self.agent.critic_values(transitions).map(Some)
+        }
+
+        fn load(&mut self, checkpoint: &Checkpoint) -> Result<(), LearnError> {
+            self.agent.load(checkpoint)
+        }
+    };
+}
+pub(crate) use delegate_to_td3_agent;
