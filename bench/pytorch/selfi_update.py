@@ -91,7 +91,7 @@ class Args:
     """Ramp of w: length (updates)."""
     robot_radius: float = 0.5
     """Actor input r_r (m)."""
-    critic_output_init_scale: float = 0.01
+    critic_output_init_scale: float = 1.0
     """Factor on the critics' output layer at init."""
 
 

@@ -132,10 +132,12 @@ pub struct SelfiConfig {
     /// Robot-radius input of the actor, `r_r` (default: `0.5` m).
     pub robot_radius: f32,
     /// Factor on the freshly drawn weights and bias of each critic's output
-    /// layer (default: `0.01`, so `|Qbar| ~ 1e-2` at start). The paper: "the
+    /// layer (default: `1.0`, burn's own initialisation). The paper: "the
     /// initial estimate of Q(s, tau) already provides reasonable values with
     /// a suitably initialized Qbar(s, a) (e.g., with small initial weights)";
-    /// DDPG draws its output layer from `U(-3e-3, 3e-3)`, which this matches.
+    /// `0.01` (DDPG's `U(-3e-3, 3e-3)`, `|Qbar| ~ 1e-2` at start) was the
+    /// default until a sweep on held-out procedural buildings gave fewer
+    /// interventions with `1.0` on all four seeds (`docs/design-choices.md`).
     pub critic_output_init_scale: f32,
     /// Feed the previous executed action `a_{t-1}` to the critics (default:
     /// `true`, the paper: "to allow the critic to handle any actuator
@@ -172,7 +174,7 @@ impl Default for SelfiConfig {
             online_batch: 38,
             offline_batch: 38,
             robot_radius: FOOTPRINT_RADIUS,
-            critic_output_init_scale: 0.01,
+            critic_output_init_scale: 1.0,
             critic_previous_action: true,
             actor_step_batch_statistics: false,
             critic_target_every_update: true,
