@@ -293,6 +293,9 @@ pub struct TrainArgs {
     /// `in-process` (default: both roles in this process) or `zenoh`: `selfi learner` and `selfi robot` as child processes in lock step over loopback (no evaluation laps).
     #[arg(long, default_value = "in-process")]
     pub transport: String,
+    /// With `--transport zenoh`: the fleet's security file (docs/security.md); learner and robot 0 talk over mutual TLS with access control.
+    #[arg(long)]
+    pub security: Option<PathBuf>,
 }
 
 /// Where a networked command joins the Zenoh network.
@@ -307,6 +310,9 @@ pub struct NetworkArgs {
     /// Multicast scouting on the local network (default: off; explicit endpoints only).
     #[arg(long)]
     pub multicast_scouting: bool,
+    /// The fleet's security file (TOML; docs/security.md): mutual TLS with a certificate per robot and access control, endpoints `tls/<host>:<port>` (default: none, plain TCP).
+    #[arg(long)]
+    pub security: Option<PathBuf>,
 }
 
 /// `selfi learner`.

@@ -33,10 +33,16 @@
 //!   each side sees the other come and go; every received buffer through
 //!   [`WireReceiver`], refusals counted in `LinkStats` and logged; the
 //!   learner drops repeated (robot id, sequence) pairs and counts gaps.
+//! - Who may talk ([`zenoh_link::FleetSecurity`], docs/security.md): mutual
+//!   TLS on `tls/<host>:<port>` endpoints with a certificate per robot
+//!   signed by the fleet's CA, and zenoh access control keyed on the
+//!   certificates' common names — a robot publishes only under its own id,
+//!   only the learner publishes weights, learner status and acks; a peer
+//!   without a certificate of the fleet gets no session at all.
 //!
 //! **Not yet here.** The robot's on-disk spool of unsent transitions (a
 //! robot without a learner keeps driving, and what it sends meanwhile is
-//! counted as unsent, not kept), mutual TLS and access control.
+//! counted as unsent, not kept).
 
 //! Fuzzing: `tests/wire_fuzz.rs` runs seeded mutated and random buffers
 //! through the decoder and the receiver (see its header for the families,
@@ -71,5 +77,6 @@ pub use wire_error::WireError;
 pub use wire_limits::WireLimits;
 pub use wire_receiver::WireReceiver;
 pub use zenoh_link::{
-    Endpoint, SessionMode, ZenohLearnerLink, ZenohLinkError, ZenohOptions, ZenohRobotLink,
+    Endpoint, FleetSecurity, SecurityError, SessionMode, SessionSecurity, ZenohLearnerLink,
+    ZenohLinkError, ZenohOptions, ZenohRobotLink,
 };

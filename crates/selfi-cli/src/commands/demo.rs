@@ -166,6 +166,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         eval_laps: Some(args.eval_laps),
         no_counterfactual: false,
         transport: "in-process".into(),
+        security: None,
     })?;
 
     stage(5, "before / after", &started);

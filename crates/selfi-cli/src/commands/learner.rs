@@ -13,7 +13,7 @@ use selfi_transport::ZenohLearnerLink;
 
 use crate::cli::LearnerArgs;
 use crate::commands::eval::match_camera_to_policy;
-use crate::commands::network::{DEFAULT_ENDPOINT, StatusLine, fleet_name, zenoh_options};
+use crate::commands::network::{DEFAULT_ENDPOINT, Role, StatusLine, fleet_name, zenoh_options};
 use crate::config_file::{invalid_configuration, load_toml, refuse_out_inside_data};
 
 /// The resolved configuration: `--config`, then the flags.
@@ -63,6 +63,7 @@ pub fn run(args: LearnerArgs) -> Result<()> {
     let fleet = fleet_name(&args.network)?;
     let options = zenoh_options(
         &args.network,
+        Role::Learner,
         &args.listen,
         &args.connect,
         Some(DEFAULT_ENDPOINT),

@@ -1,12 +1,16 @@
-//! What `selfi learner` and `selfi robot` share: the fleet name and the
-//! Zenoh endpoints, checked before anything runs, and a status line.
+//! What `selfi learner` and `selfi robot` share: the fleet name, the Zenoh
+//! endpoints and the fleet's security file (`--security`: mutual TLS and
+//! access control, docs/security.md), checked before anything runs, and a
+//! status line.
 
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use selfi_transport::{Endpoint, FleetName, SessionMode, ZenohOptions};
+use selfi_transport::{
+    Endpoint, FleetName, FleetSecurity, SessionMode, SessionSecurity, ZenohOptions,
+};
 
 use crate::cli::NetworkArgs;
 
@@ -25,35 +29,78 @@ fn endpoints(flag: &str, values: &[String]) -> Result<Vec<Endpoint>> {
         .collect()
 }
 
-/// The Zenoh options of `--mode`, `--listen`, `--connect` and
-/// `--multicast-scouting`; in peer mode an empty side gets `default_listen`
-/// or `default_connect`.
+/// Which part of the fleet a networked command plays: what its
+/// `--security` file gives it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// `selfi learner`.
+    Learner,
+    /// `selfi robot --robot-id ID`.
+    Robot(u32),
+}
+
+/// `role`'s session security from `--security` (none without it).
+fn session_security(args: &NetworkArgs, role: Role) -> Result<Option<SessionSecurity>> {
+    let Some(path) = &args.security else {
+        return Ok(None);
+    };
+    let fleet = FleetSecurity::load(path).context("--security")?;
+    let session = match role {
+        Role::Learner => fleet.learner_session(),
+        Role::Robot(id) => fleet.robot_session(id),
+    };
+    Ok(Some(session.context("--security")?))
+}
+
+/// The Zenoh options of `--mode`, `--listen`, `--connect`,
+/// `--multicast-scouting` and `--security` for `role`; in peer mode an
+/// empty side gets `default_listen` or `default_connect` (as `tls/` with
+/// `--security`).
 pub fn zenoh_options(
     args: &NetworkArgs,
+    role: Role,
     listen: &[String],
     connect: &[String],
     default_listen: Option<&str>,
     default_connect: Option<&str>,
 ) -> Result<ZenohOptions> {
     let mode: SessionMode = args.mode.parse().context("--mode")?;
+    let mut security = session_security(args, role)?;
+    if mode == SessionMode::Client
+        && let Some(s) = security.take()
+    {
+        eprintln!(
+            "--mode client: mutual TLS to the router only; the access-control rules belong in \
+             the router's config (docs/security.md)"
+        );
+        security = Some(s.without_access_control());
+    }
+    let default = |d: &str| -> Result<Endpoint> {
+        let e: Endpoint = d.parse()?;
+        Ok(match security {
+            Some(_) => Endpoint::tls(e.host(), e.port())?,
+            None => e,
+        })
+    };
     let mut listen = endpoints("listen", listen)?;
     let mut connect = endpoints("connect", connect)?;
     if mode == SessionMode::Peer
         && listen.is_empty()
         && let Some(d) = default_listen
     {
-        listen.push(d.parse()?);
+        listen.push(default(d)?);
     }
     if connect.is_empty()
         && let Some(d) = default_connect
     {
-        connect.push(d.parse()?);
+        connect.push(default(d)?);
     }
     let options = ZenohOptions {
         mode,
         listen,
         connect,
         multicast_scouting: args.multicast_scouting,
+        security,
         ..ZenohOptions::default()
     };
     options.validate().context("--mode/--listen/--connect")?;

@@ -15,7 +15,7 @@ use selfi_transport::ZenohRobotLink;
 
 use crate::cli::RobotArgs;
 use crate::commands::eval::{camera_preset, match_camera_to_policy};
-use crate::commands::network::{DEFAULT_ENDPOINT, fleet_name, zenoh_options};
+use crate::commands::network::{DEFAULT_ENDPOINT, Role, fleet_name, zenoh_options};
 use crate::config_file::{invalid_configuration, load_toml};
 use crate::progress::{StepProgress, lap_position, laps_bar};
 
@@ -99,6 +99,7 @@ pub fn run(args: RobotArgs) -> Result<()> {
     let fleet = fleet_name(&args.network)?;
     let options = zenoh_options(
         &args.network,
+        Role::Robot(args.robot_id),
         &[],
         &args.connect,
         None,

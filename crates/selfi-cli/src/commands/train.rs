@@ -138,6 +138,11 @@ fn print_report(config: &OnlineConfig, report: &OnlineReport) {
 /// Runs `selfi train`.
 pub fn run(args: TrainArgs) -> Result<()> {
     match args.transport.as_str() {
+        "in-process" if args.security.is_some() => {
+            anyhow::bail!(
+                "--security: only with --transport zenoh (in process nothing goes over a network)"
+            )
+        }
         "in-process" => train(&args).map(|_| ()),
         "zenoh" => crate::commands::train_over_zenoh::run(&args),
         other => anyhow::bail!("--transport `{other}`: expected `in-process` or `zenoh`"),

@@ -30,7 +30,14 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         .and_then(|l| l.local_addr())
         .context("finding a free loopback port")?
         .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    // With --security, mutual TLS with access control (the learner's
+    // certificate must name 127.0.0.1).
+    let protocol = if args.security.is_some() {
+        "tls"
+    } else {
+        "tcp"
+    };
+    let endpoint = format!("{protocol}/127.0.0.1:{port}");
     let fleet = format!("train-{}", std::process::id());
     let exe = std::env::current_exe().context("finding the selfi executable")?;
 
@@ -66,6 +73,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         }
         if let Some(cfg) = &args.config {
             c.arg("--config").arg(cfg);
+        }
+        if let Some(security) = &args.security {
+            c.arg("--security").arg(security);
         }
     }
     if let Some(p) = &args.pednet {

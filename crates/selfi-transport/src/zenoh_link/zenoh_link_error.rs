@@ -4,6 +4,7 @@ use thiserror::Error;
 
 use crate::keys::KeyError;
 use crate::wire_error::WireError;
+use crate::zenoh_link::security_error::SecurityError;
 
 /// A Zenoh link that could not be opened, or a message that could not be
 /// put on it.
@@ -52,6 +53,10 @@ pub enum ZenohLinkError {
         /// How long we waited.
         seconds: f32,
     },
+    /// A security file, certificate or key that cannot be used (named in
+    /// the error).
+    #[error(transparent)]
+    Security(#[from] SecurityError),
     /// A message this side could not encode.
     #[error(transparent)]
     Wire(#[from] WireError),

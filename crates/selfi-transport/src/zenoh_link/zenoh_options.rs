@@ -1,7 +1,10 @@
 //! How a link joins the Zenoh network: peer mode on explicit endpoints by
-//! default (no router, multicast scouting off), a router by config.
+//! default (no router, multicast scouting off), a router by config, and
+//! optionally mutual TLS with access control ([`SessionSecurity`],
+//! docs/security.md).
 
-use crate::zenoh_link::endpoint::Endpoint;
+use crate::zenoh_link::endpoint::{Endpoint, Protocol};
+use crate::zenoh_link::session_security::SessionSecurity;
 use crate::zenoh_link::zenoh_link_error::ZenohLinkError;
 
 /// The Zenoh session mode.
@@ -49,6 +52,10 @@ pub struct ZenohOptions {
     /// Longest wait between two attempts to reach a `connect` endpoint
     /// (default: `500` ms).
     pub connect_retry_ms: u64,
+    /// Mutual TLS and access control (default: none: plain TCP, anyone who
+    /// reaches an endpoint may talk). With it every endpoint must be
+    /// `tls/<host>:<port>`; without it none may be.
+    pub security: Option<SessionSecurity>,
 }
 
 impl Default for ZenohOptions {
@@ -59,6 +66,7 @@ impl Default for ZenohOptions {
             connect: Vec::new(),
             multicast_scouting: false,
             connect_retry_ms: 500,
+            security: None,
         }
     }
 }
@@ -80,12 +88,48 @@ impl ZenohOptions {
         }
     }
 
-    /// Checks that the session can reach anyone.
+    /// With `security` (mutual TLS, and its access control if any).
+    pub fn with_security(mut self, security: SessionSecurity) -> Self {
+        self.security = Some(security);
+        self
+    }
+
+    /// Checks that the session can reach anyone, and that its endpoints
+    /// and security agree.
     ///
     /// # Errors
     ///
-    /// [`ZenohLinkError::Options`] saying what is missing.
+    /// [`ZenohLinkError::Options`] saying what is missing or inconsistent.
     pub fn validate(&self) -> Result<(), ZenohLinkError> {
+        let wanted = if self.security.is_some() {
+            Protocol::Tls
+        } else {
+            Protocol::Tcp
+        };
+        if let Some(e) = self
+            .listen
+            .iter()
+            .chain(&self.connect)
+            .find(|e| e.protocol() != wanted)
+        {
+            return Err(ZenohLinkError::Options(match wanted {
+                Protocol::Tls => format!(
+                    "endpoint `{e}`: with a security configuration every endpoint must be `tls/<host>:<port>`"
+                ),
+                Protocol::Tcp => format!(
+                    "endpoint `{e}`: a `tls/` endpoint needs a security configuration (certificates)"
+                ),
+            }));
+        }
+        if self.mode == SessionMode::Client
+            && self.security.as_ref().is_some_and(|s| s.access.is_some())
+        {
+            return Err(ZenohLinkError::Options(
+                "access control by certificate needs peer mode: in client mode the peer is the \
+                 router, so the rules belong in the router's config (docs/security.md)"
+                    .into(),
+            ));
+        }
         match self.mode {
             SessionMode::Peer
                 if self.listen.is_empty()
@@ -148,6 +192,16 @@ impl ZenohOptions {
                 .insert_json5(key, value)
                 .map_err(|e| ZenohLinkError::Options(format!("{key}: {e}")))?;
         }
+        for (key, value) in self
+            .security
+            .iter()
+            .flat_map(SessionSecurity::config_entries)
+        {
+            // Not the value: it holds the private key.
+            config
+                .insert_json5(key, &value)
+                .map_err(|e| ZenohLinkError::Options(format!("{key}: {e}")))?;
+        }
         Ok(config)
     }
 
@@ -160,13 +214,16 @@ impl ZenohOptions {
                 .join(", ")
         };
         format!(
-            "{} mode, listen [{}], connect [{}]",
+            "{} mode, listen [{}], connect [{}], {}",
             match self.mode {
                 SessionMode::Peer => "peer",
                 SessionMode::Client => "client",
             },
             join(&self.listen),
-            join(&self.connect)
+            join(&self.connect),
+            self.security
+                .as_ref()
+                .map_or_else(|| "no security".into(), SessionSecurity::describe)
         )
     }
 }
@@ -212,5 +269,15 @@ mod tests {
             SessionMode::Client
         );
         assert!("router".parse::<SessionMode>().is_err());
+    }
+
+    #[test]
+    fn tls_endpoints_need_security_and_security_needs_them() {
+        let tls = ZenohOptions::listening("tls/127.0.0.1:0".parse().unwrap());
+        let e = tls.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("tls/127.0.0.1:0") && e.contains("security"),
+            "{e}"
+        );
     }
 }
