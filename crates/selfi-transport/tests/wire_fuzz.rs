@@ -41,9 +41,14 @@
 //!   draws from stream `i` of the seed's ChaCha8 generator, so a case is
 //!   reproducible alone and the counts do not depend on the thread count.
 //!
-//! There is no `cargo fuzz` (libFuzzer) target: coverage-guided fuzzing
-//! needs a nightly toolchain and `cargo-fuzz`, neither of which this
-//! workspace uses; these seeded families go through every check instead.
+//! For longer, coverage-guided runs there is a `cargo fuzz` (libFuzzer)
+//! target, `wire_decode`, in `fuzz/` (outside the workspace; nightly and
+//! `cargo-fuzz`): it asserts the same invariants on arbitrary inputs, and
+//! `tests/fuzz_seed_corpus.rs` runs its case logic here on stable and
+//! writes its seed corpus (`fuzz/README.md`). These seeded families stay
+//! the routine check: each is built to trip one check, so every check is
+//! reached in every run, while libFuzzer finds its own way past the
+//! structure (and past the checksum only with the target's repair bit).
 
 mod common;
 #[path = "wire_fuzz/generators.rs"]
