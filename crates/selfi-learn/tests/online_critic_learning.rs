@@ -26,12 +26,17 @@ fn selfi(config: SelfiConfig) -> Selfi {
     Selfi::new(config, &policy_config, &actor, None, &cpu_device()).unwrap()
 }
 
-/// A critic-only SELFI (`w = 0`) with discount `gamma`.
+/// A critic-only SELFI (`w = 0`) with discount `gamma`. The output layer
+/// starts small (0.01 of its default scale, the default before issue 11's
+/// tuning), so that these few thousand updates measure how values
+/// propagate and rank, not how fast a random initial offset of order 1 (the
+/// current default, `1.0`) decays on a reward scale of 0.1.
 fn critic_config(gamma: f32) -> SelfiConfig {
     SelfiConfig {
         objective: objective_without_pedestrians(),
         q_weight: WSchedule::Constant(0.0),
         gamma,
+        critic_output_init_scale: 0.01,
         ..SelfiConfig::default()
     }
 }
