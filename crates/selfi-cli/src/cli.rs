@@ -347,9 +347,12 @@ pub struct LearnerArgs {
     /// Seed of the batches and the critic initialisation (default: 0).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Run directory (must be new or empty).
+    /// Run directory (must be new or empty, unless --resume).
     #[arg(long)]
     pub out: PathBuf,
+    /// Continue the learner whose checkpoint is in --out (after a crash or `kill -9`; same flags and config); its robots carry on and send again what it lacks.
+    #[arg(long)]
+    pub resume: bool,
     /// TOML file with a full or partial `OnlineConfig` (schedule, method); flags override it.
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -375,6 +378,9 @@ pub struct RobotArgs {
     /// Policy checkpoint the robot starts with (frozen encoder + initial actor; the learner's --init).
     #[arg(long)]
     pub init: PathBuf,
+    /// The learner's method (default: `selfi`): the TD3-family baselines start the robot with the method's own actor (give the robot the learner's --seed to start with exactly its actor).
+    #[arg(long)]
+    pub method: Option<String>,
     /// Training laps (default: 15).
     #[arg(long)]
     pub laps: Option<usize>,
@@ -387,6 +393,18 @@ pub struct RobotArgs {
     /// How long to wait for the learner to appear before giving up (s; default: 120).
     #[arg(long, default_value_t = 120.0)]
     pub wait_for_learner: f32,
+    /// Directory of the crash-safe spool of transitions not yet durable at the learner (default: `<out>/spool`; a restarted robot given the same spool sends what it held).
+    #[arg(long)]
+    pub spool: Option<PathBuf>,
+    /// Most megabytes the spool keeps; past it the oldest transitions are dropped and counted (default: 512).
+    #[arg(long, default_value_t = 512)]
+    pub spool_max_mb: u64,
+    /// After the last lap, how long to wait for the learner to have every transition (s; default: 120).
+    #[arg(long, default_value_t = 120.0)]
+    pub deliver_timeout: f32,
+    /// Drive in wall-clock time at this many control steps per second, like a real robot (3 Hz in the paper; default: as fast as the machine allows).
+    #[arg(long)]
+    pub rate_hz: Option<f32>,
     /// TOML file with a full or partial `OnlineConfig` (schedule, episode, robot); flags override it.
     #[arg(long)]
     pub config: Option<PathBuf>,

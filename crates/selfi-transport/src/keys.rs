@@ -195,6 +195,17 @@ pub fn learner_status(fleet: &FleetName) -> String {
     .to_string()
 }
 
+/// The learner's acknowledgements of robot `robot_id`'s transitions:
+/// `selfi/<fleet>/learner/ack/<robot_id>` (under the learner's own keys,
+/// so that access control lets only the learner publish it).
+pub fn ack(fleet: &FleetName, robot_id: u32) -> String {
+    Key::Ack {
+        fleet: fleet.clone(),
+        robot_id,
+    }
+    .to_string()
+}
+
 /// What the learner subscribes to for transitions: `selfi/<fleet>/*/transitions`.
 pub fn all_transitions(fleet: &FleetName) -> String {
     format!("{PREFIX}/{fleet}/*/transitions")
@@ -260,6 +271,13 @@ pub enum Key {
         /// The fleet.
         fleet: FleetName,
     },
+    /// `selfi/<fleet>/learner/ack/<robot_id>`.
+    Ack {
+        /// The fleet.
+        fleet: FleetName,
+        /// The robot addressed (the learner publishes it).
+        robot_id: u32,
+    },
 }
 
 impl Key {
@@ -274,6 +292,14 @@ impl Key {
     pub fn parse(key: &str) -> Result<Self, KeyError> {
         let unknown = || KeyError::UnknownKey { key: excerpt(key) };
         let chunks: Vec<&str> = key.split('/').collect();
+        if let [prefix, fleet, "learner", "ack", robot] = chunks.as_slice()
+            && *prefix == PREFIX
+        {
+            return Ok(Key::Ack {
+                fleet: FleetName::new(*fleet)?,
+                robot_id: parse_robot_id(robot)?,
+            });
+        }
         let [prefix, fleet, who, what] = chunks.as_slice() else {
             return Err(unknown());
         };
@@ -302,7 +328,8 @@ impl Key {
             Key::Transitions { fleet, .. }
             | Key::RobotStatus { fleet, .. }
             | Key::Actor { fleet }
-            | Key::LearnerStatus { fleet } => fleet,
+            | Key::LearnerStatus { fleet }
+            | Key::Ack { fleet, .. } => fleet,
         }
     }
 
@@ -312,7 +339,16 @@ impl Key {
             Key::Transitions { robot_id, .. } | Key::RobotStatus { robot_id, .. } => {
                 Some(*robot_id)
             }
-            Key::Actor { .. } | Key::LearnerStatus { .. } => None,
+            Key::Actor { .. } | Key::LearnerStatus { .. } | Key::Ack { .. } => None,
+        }
+    }
+
+    /// The robot a message on it names in its metadata `robot_id`: the
+    /// publisher of a robot's key, the robot addressed by an ack.
+    pub fn named_robot(&self) -> Option<u32> {
+        match self {
+            Key::Ack { robot_id, .. } => Some(*robot_id),
+            other => other.robot_id(),
         }
     }
 }
@@ -326,6 +362,7 @@ impl fmt::Display for Key {
             Key::RobotStatus { fleet, robot_id } => write!(f, "{PREFIX}/{fleet}/{robot_id}/status"),
             Key::Actor { fleet } => write!(f, "{PREFIX}/{fleet}/policy/actor"),
             Key::LearnerStatus { fleet } => write!(f, "{PREFIX}/{fleet}/learner/status"),
+            Key::Ack { fleet, robot_id } => write!(f, "{PREFIX}/{fleet}/learner/ack/{robot_id}"),
         }
     }
 }
@@ -352,6 +389,7 @@ mod tests {
         assert_eq!(learner_alive(&f), "selfi/lab-1/learner/alive");
         assert_eq!(robot_alive(&f, 3), "selfi/lab-1/3/alive");
         assert_eq!(all_alive(&f), "selfi/lab-1/*/alive");
+        assert_eq!(ack(&f, 3), "selfi/lab-1/learner/ack/3");
     }
 
     #[test]
@@ -379,9 +417,17 @@ mod tests {
             },
             Key::Actor { fleet: f.clone() },
             Key::LearnerStatus { fleet: f.clone() },
+            Key::Ack {
+                fleet: f.clone(),
+                robot_id: 7,
+            },
         ] {
             assert_eq!(Key::parse(&key.to_string()).unwrap(), key);
         }
+        assert!(Key::parse("selfi/lab-1/learner/ack/07").is_err());
+        assert!(Key::parse("selfi/lab-1/learner/ack").is_err());
+        let ack_key = Key::parse(&ack(&f, 7)).unwrap();
+        assert_eq!((ack_key.robot_id(), ack_key.named_robot()), (None, Some(7)));
     }
 
     #[test]

@@ -103,9 +103,20 @@ pub const LEARNER_STATUS: &[TensorSpec] = &[
     spec("updates", Dtype::U64, &[], "[]"),
 ];
 
+/// Tensors of a `transition_ack` (the robot addressed is metadata
+/// `robot_id`, the learner's newest version `policy_version`).
+pub const TRANSITION_ACK: &[TensorSpec] = &[
+    spec("next_transition", Dtype::U64, &[], "[]"),
+    spec("durable_transition", Dtype::U64, &[], "[]"),
+    spec("next_status", Dtype::U64, &[], "[]"),
+    spec("incarnation", Dtype::U64, &[], "[]"),
+    spec("resend", Dtype::U8, &[], "[]"),
+];
+
 /// The layout of `kind`.
 pub fn layout(kind: MessageKind) -> &'static [TensorSpec] {
     match kind {
+        MessageKind::TransitionAck => TRANSITION_ACK,
         MessageKind::Transition => TRANSITION,
         MessageKind::RobotStatus => ROBOT_STATUS,
         MessageKind::ActorWeights => ACTOR_WEIGHTS,

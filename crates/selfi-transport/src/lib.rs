@@ -31,8 +31,13 @@
 //!   client mode by [`ZenohOptions`]; liveliness tokens
 //!   (`selfi/<fleet>/learner/alive`, `selfi/<fleet>/<robot_id>/alive`) so
 //!   each side sees the other come and go; every received buffer through
-//!   [`WireReceiver`], refusals counted in `LinkStats` and logged; the
-//!   learner drops repeated (robot id, sequence) pairs and counts gaps.
+//!   [`WireReceiver`], refusals counted in `LinkStats` and logged.
+//! - [`ack`] and [`spool`]: delivery that survives a learner that is away,
+//!   restarted or killed — the robot appends every transition to a
+//!   bounded, crash-safe on-disk spool, the learner takes each robot's
+//!   transitions strictly in sequence order and acknowledges them (next
+//!   expected, durable), and the robot goes back and sends again what the
+//!   learner lacks (go-back-N); see `docs/formats/spool.md`.
 //! - Who may talk ([`zenoh_link::FleetSecurity`], docs/security.md): mutual
 //!   TLS on `tls/<host>:<port>` endpoints with a certificate per robot
 //!   signed by the fleet's CA, and zenoh access control keyed on the
@@ -40,15 +45,12 @@
 //!   only the learner publishes weights, learner status and acks; a peer
 //!   without a certificate of the fleet gets no session at all.
 //!
-//! **Not yet here.** The robot's on-disk spool of unsent transitions (a
-//! robot without a learner keeps driving, and what it sends meanwhile is
-//! counted as unsent, not kept).
-
 //! Fuzzing: `tests/wire_fuzz.rs` runs seeded mutated and random buffers
 //! through the decoder and the receiver (see its header for the families,
 //! the measured rate and `SELFI_FUZZ_ITERS` for long runs); there is no
 //! `cargo fuzz` target.
 
+pub mod ack;
 mod excerpt;
 mod header_integers;
 
@@ -58,12 +60,14 @@ pub mod keys;
 pub mod layout;
 pub mod message_kind;
 mod payload;
+pub mod spool;
 pub mod wire;
 pub mod wire_error;
 pub mod wire_limits;
 pub mod wire_receiver;
 pub mod zenoh_link;
 
+pub use ack::TransitionAck;
 pub use buffer_writer::write_buffer;
 pub use checksum::{ChecksumTensor, checksum_hex, message_checksum};
 pub use excerpt::MAX_QUOTED_CHARS;
@@ -71,12 +75,13 @@ pub use keys::{FleetName, Key, KeyError};
 pub use message_kind::MessageKind;
 pub use wire::{
     Decoded, Envelope, WIRE_FORMAT, WIRE_FORMAT_VERSION, WireHeader, decode_learner_message,
-    decode_robot_message, encode_learner_message, encode_robot_message,
+    decode_robot_message, decode_transition_ack, encode_learner_message, encode_robot_message,
+    encode_transition_ack,
 };
 pub use wire_error::WireError;
 pub use wire_limits::WireLimits;
 pub use wire_receiver::WireReceiver;
 pub use zenoh_link::{
-    Endpoint, FleetSecurity, SecurityError, SessionMode, SessionSecurity, ZenohLearnerLink,
-    ZenohLinkError, ZenohOptions, ZenohRobotLink,
+    DeliveryStats, Endpoint, FleetSecurity, SecurityError, SessionMode, SessionSecurity,
+    ZenohLearnerLink, ZenohLinkError, ZenohOptions, ZenohRobotLink,
 };

@@ -1,5 +1,5 @@
 //! The `kind` of a wire message: which of the four runtime messages it
-//! carries, and so which way it flows.
+//! carries, or the link's own acknowledgement, and so which way it flows.
 
 use std::fmt;
 
@@ -14,15 +14,20 @@ pub enum MessageKind {
     ActorWeights,
     /// A learner status, learner → robot (`learner_status`).
     LearnerStatus,
+    /// The learner's acknowledgement of one robot's transitions, learner →
+    /// robot (`transition_ack`; a link message, not a runtime one: see
+    /// [`crate::TransitionAck`]).
+    TransitionAck,
 }
 
 impl MessageKind {
     /// Every kind.
-    pub const ALL: [MessageKind; 4] = [
+    pub const ALL: [MessageKind; 5] = [
         MessageKind::Transition,
         MessageKind::RobotStatus,
         MessageKind::ActorWeights,
         MessageKind::LearnerStatus,
+        MessageKind::TransitionAck,
     ];
 
     /// The metadata value.
@@ -32,6 +37,7 @@ impl MessageKind {
             MessageKind::RobotStatus => "robot_status",
             MessageKind::ActorWeights => "actor_weights",
             MessageKind::LearnerStatus => "learner_status",
+            MessageKind::TransitionAck => "transition_ack",
         }
     }
 
@@ -43,6 +49,12 @@ impl MessageKind {
     /// Whether a robot sends it (and so its metadata names the robot).
     pub fn from_robot(self) -> bool {
         matches!(self, MessageKind::Transition | MessageKind::RobotStatus)
+    }
+
+    /// Whether its metadata carries `robot_id`: the sender for a robot's
+    /// messages, the robot addressed for a `transition_ack`.
+    pub fn names_robot(self) -> bool {
+        self.from_robot() || self == MessageKind::TransitionAck
     }
 }
 

@@ -1,7 +1,8 @@
 //! The wire format (`docs/formats/messages.md`): one message is one
 //! safetensors buffer whose tensors hold the numeric payload and whose
 //! `__metadata__` is the envelope — `format`, `format_version`,
-//! `schema_version`, `kind`, `fleet`, `robot_id` (robot messages only),
+//! `schema_version`, `kind`, `fleet`, `robot_id` (robot messages and
+//! acknowledgements only),
 //! `sequence`, `policy_version` and `checksum`.
 //!
 //! Decoding checks, in this order and before building anything: the buffer
@@ -18,6 +19,7 @@ use std::collections::HashMap;
 
 use selfi_learn::runtime::{LearnerMessage, RobotMessage, SCHEMA_VERSION};
 
+use crate::ack::TransitionAck;
 use crate::checksum::{CHECKSUM_KEY, ChecksumTensor, checksum_hex, message_checksum};
 use crate::excerpt::excerpt;
 use crate::keys::FleetName;
@@ -103,7 +105,8 @@ pub struct WireHeader {
     pub kind: MessageKind,
     /// The fleet it was sent in.
     pub fleet: FleetName,
-    /// The sending robot (`None` for the learner's messages).
+    /// The sending robot, or the robot a `transition_ack` addresses
+    /// (`None` for the learner's weights and status).
     pub robot_id: Option<u32>,
     /// See [`Envelope::sequence`].
     pub sequence: u64,
@@ -242,11 +245,56 @@ pub fn decode_learner_message(
             frame.schema_version,
             h.policy_version,
         )?),
+        MessageKind::TransitionAck => {
+            return Err(wrong_direction(h.kind, "weights or learner-status"));
+        }
         other => return Err(wrong_direction(other, "learner → robot")),
     };
     Ok(Decoded {
         header: frame.header,
         message,
+    })
+}
+
+/// Encodes the learner's acknowledgement `ack` of robot `robot_id`'s
+/// transitions (`envelope.policy_version`: the learner's newest version).
+///
+/// # Errors
+///
+/// [`WireError::Encode`] if the buffer cannot be written.
+pub fn encode_transition_ack(
+    envelope: &Envelope,
+    robot_id: u32,
+    ack: &TransitionAck,
+) -> Result<Vec<u8>, WireError> {
+    encode(
+        envelope,
+        MessageKind::TransitionAck,
+        SCHEMA_VERSION,
+        Some(robot_id),
+        &ack.tensors(),
+    )
+}
+
+/// Decodes a `transition_ack` (no fleet or key check: see
+/// [`crate::WireReceiver::transition_ack`]).
+///
+/// # Errors
+///
+/// The first [`WireError`] found, in the order of the module docs;
+/// [`WireError::WrongDirection`] for any other kind.
+pub fn decode_transition_ack(
+    bytes: &[u8],
+    limits: &WireLimits,
+) -> Result<Decoded<TransitionAck>, WireError> {
+    let frame = Frame::decode(bytes, limits, "learner → robot")?;
+    if frame.header.kind != MessageKind::TransitionAck {
+        return Err(wrong_direction(frame.header.kind, "transition_ack"));
+    }
+    let ack = TransitionAck::from_tensors(&frame.tensors)?;
+    Ok(Decoded {
+        header: frame.header,
+        message: ack,
     })
 }
 
@@ -375,7 +423,7 @@ impl<'a> Frame<'a> {
         if kind.from_robot() != robot_direction {
             return Err(wrong_direction(kind, direction));
         }
-        let robot_id = if kind.from_robot() {
+        let robot_id = if kind.names_robot() {
             Some(canonical::<u32>(meta_keys::ROBOT_ID, get)?)
         } else if meta.contains_key(meta_keys::ROBOT_ID) {
             return Err(WireError::UnexpectedMetadata {

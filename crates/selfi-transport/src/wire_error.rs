@@ -97,7 +97,7 @@ pub enum WireError {
     },
     /// A `kind` this format does not define.
     #[error(
-        "unknown message kind `{found}` (transition, robot_status, actor_weights, learner_status)"
+        "unknown message kind `{found}` (transition, robot_status, actor_weights, learner_status, transition_ack)"
     )]
     UnknownKind {
         /// The value (capped).
@@ -108,7 +108,9 @@ pub enum WireError {
     WrongDirection {
         /// Kind in the message.
         kind: &'static str,
-        /// `robot → learner` or `learner → robot`.
+        /// `robot → learner`, `learner → robot`, or which kinds (a
+        /// `transition_ack` where weights or a status were expected, or the
+        /// reverse).
         expected: &'static str,
     },
     /// The checksum does not match the content: damaged in transit.

@@ -8,10 +8,13 @@
 use selfi_learn::runtime::message_validation::{validate_learner_message, validate_robot_message};
 use selfi_learn::runtime::{LearnerMessage, MessageLimits, RobotMessage};
 
+use crate::ack::TransitionAck;
 use crate::excerpt::excerpt;
 use crate::keys::{FleetName, Key};
 use crate::message_kind::MessageKind;
-use crate::wire::{Decoded, WireHeader, decode_learner_message, decode_robot_message};
+use crate::wire::{
+    Decoded, WireHeader, decode_learner_message, decode_robot_message, decode_transition_ack,
+};
 use crate::wire_error::WireError;
 use crate::wire_limits::WireLimits;
 
@@ -96,6 +99,24 @@ impl WireReceiver {
         Ok(decoded)
     }
 
+    /// The learner's acknowledgement received on key expression `key` (the
+    /// caller checks that it addresses its own robot).
+    ///
+    /// # Errors
+    ///
+    /// As [`WireReceiver::robot_message`] (there is no runtime validation:
+    /// every field is a plain counter).
+    pub fn transition_ack(
+        &self,
+        key: &str,
+        bytes: &[u8],
+    ) -> Result<Decoded<TransitionAck>, WireError> {
+        let key = self.key(key)?;
+        let decoded = decode_transition_ack(bytes, &self.wire_limits)?;
+        self.check_header(&key, &decoded.header)?;
+        Ok(decoded)
+    }
+
     fn key(&self, key: &str) -> Result<Key, WireError> {
         let parsed = Key::parse(key).map_err(WireError::Key)?;
         if parsed.fleet() != &self.fleet {
@@ -121,12 +142,16 @@ impl WireReceiver {
                 | (Key::RobotStatus { .. }, MessageKind::RobotStatus)
                 | (Key::Actor { .. }, MessageKind::ActorWeights)
                 | (Key::LearnerStatus { .. }, MessageKind::LearnerStatus)
+                | (Key::Ack { .. }, MessageKind::TransitionAck)
         );
-        if !kind_matches || key.robot_id() != header.robot_id {
+        if !kind_matches || key.named_robot() != header.robot_id {
             return Err(WireError::WrongKey {
                 key: excerpt(&key.to_string()),
                 kind: header.kind.name(),
                 sender: match header.robot_id {
+                    Some(id) if header.kind == MessageKind::TransitionAck => {
+                        format!("the learner to robot {id}")
+                    }
                     Some(id) => format!("robot {id}"),
                     None => "the learner".to_string(),
                 },

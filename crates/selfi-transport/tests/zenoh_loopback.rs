@@ -167,9 +167,16 @@ fn a_robot_sees_its_learner_leave_and_keeps_sending() {
     };
     assert_eq!(gone, LinkError::Disconnected { peer: "learner" });
     assert!(robot.poll().is_err());
-    // Driving on: sending still works, and what nobody receives is counted.
+    // Driving on: sending still works, and what nobody receives is kept
+    // and counted.
     robot
         .send_transition(transition(&mut rng, 0, 2, 0))
         .unwrap();
+    let start = Instant::now();
+    while robot.delivery().produced < 1 && start.elapsed() < PATIENCE {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let d = robot.delivery();
+    assert_eq!((d.produced, d.unacknowledged, d.kept), (1, 1, 1), "{d:?}");
     assert_eq!(robot.unsent(), 1);
 }

@@ -75,7 +75,7 @@ pub fn run(args: LearnerArgs) -> Result<()> {
         pednet: args.pednet.clone(),
         data: args.data.clone(),
         out: args.out.clone(),
-        resume: false,
+        resume: args.resume,
     };
     let mut line = StatusLine::new("loading the inputs");
     let (inputs, limits) = load_learner_inputs(&config, &paths, &mut |p| {
@@ -86,6 +86,12 @@ pub fn run(args: LearnerArgs) -> Result<()> {
         }
     })?;
     line.finish();
+    if let Some(steps) = inputs.resumed_from() {
+        println!(
+            "resuming from the checkpoint at fleet step {steps} in {}",
+            args.out.display()
+        );
+    }
     println!(
         "# resolved configuration (saved to {})",
         args.out.join("config.toml").display()
@@ -107,6 +113,7 @@ pub fn run(args: LearnerArgs) -> Result<()> {
         options.describe()
     ));
     let robots = args.robots;
+    let mut versions: Vec<(u64, f64)> = Vec::new();
     let per_robot_steps = f64::from(config.schedule.per_robot_steps.max(1));
     let ratio = f64::from(config.schedule.updates) / per_robot_steps;
     let report = run_learner(
@@ -115,14 +122,18 @@ pub fn run(args: LearnerArgs) -> Result<()> {
         inputs,
         link,
         fleet_config,
-        &mut |p, link| {
-            match p {
+        &mut |p, link| match p {
             LearnerRunProgress::Fleet {
                 fleet,
                 updates,
                 online,
                 offline,
-            } => line.update(false, || {
+                latest_version,
+            } => {
+                if latest_version > versions.last().map_or(0, |v: &(u64, f64)| v.0) {
+                    versions.push((latest_version, unix_seconds()));
+                }
+                line.update(false, || {
                 let alive = link.alive_robots().len();
                 let utd = if fleet.fleet_steps == 0 {
                     0.0
@@ -135,10 +146,10 @@ pub fn run(args: LearnerArgs) -> Result<()> {
                     fleet.finished,
                     fleet.fleet_steps,
                 )
-            }),
+            })
+            }
             LearnerRunProgress::Saving => line.update(true, || "writing the run directory".into()),
             LearnerRunProgress::OfflineTransitions(..) => {}
-        }
         },
     );
     line.finish();
@@ -149,6 +160,26 @@ pub fn run(args: LearnerArgs) -> Result<()> {
             args.out.display()
         )
     })?;
+    write_versions(&args.out, &versions)?;
     print_report(&args, &report);
+    Ok(())
+}
+
+/// Wall-clock time (s since the Unix epoch), for the timing files.
+pub(crate) fn unix_seconds() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// `versions.csv`: when this learner process published each version (wall
+/// clock), for the fleet benchmark's publish-to-swap latency.
+fn write_versions(out: &std::path::Path, versions: &[(u64, f64)]) -> Result<()> {
+    let mut text = String::from("version,published_unix_s\n");
+    for (v, t) in versions {
+        text.push_str(&format!("{v},{t:.3}\n"));
+    }
+    selfi_eval::atomic_write(out.join("versions.csv"), text.as_bytes())
+        .with_context(|| format!("{}", out.join("versions.csv").display()))?;
     Ok(())
 }

@@ -86,6 +86,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     }
     if let Some(m) = &args.method {
         learner.args(["--method", m]);
+        robot.args(["--method", m]);
     }
     if let Some(s) = &args.scenario {
         robot.args(["--scenario", s]);

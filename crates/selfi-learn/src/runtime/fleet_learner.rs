@@ -20,15 +20,24 @@
 //!   and never wait.
 //!
 //! Either way the learner stops when `robots` robots have reported
-//! `finished`.
+//! `finished`, then tells the link ([`LearnerLink::finish`]).
+//!
+//! **Delivery.** [`FleetProgress::transitions`] counts, per robot, the
+//! transitions taken into the buffer; a link that can lose messages numbers
+//! them the same way. In lock step they are acknowledged as durable after
+//! every tick (the learner keeps no checkpoint); a free-running learner
+//! with checkpoints acknowledges them after each checkpoint
+//! ([`crate::runtime::learner_run`]), and resumes from a saved
+//! [`FleetProgress`].
 
 use std::collections::{BTreeMap, VecDeque};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crate::runtime::learner_role::LearnerRole;
-use crate::runtime::link::LearnerLink;
+use crate::runtime::link::{LearnerLink, LinkError};
 use crate::runtime::messages::{RobotMessage, RobotStatus};
 use crate::runtime::runtime_error::RuntimeError;
+use serde::{Deserialize, Serialize};
 
 /// How the learner orders what a fleet sends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -60,12 +69,18 @@ impl Default for FleetConfig {
 }
 
 /// Where the fleet is, after each processed tick.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct FleetProgress {
     /// Robots that sent anything, by id, with their latest `steps`.
     pub robots: BTreeMap<u32, u64>,
     /// Robots that reported `finished`.
     pub finished: usize,
+    /// `steps` of each robot's `finished` status, by id.
+    #[serde(default)]
+    pub finished_at: BTreeMap<u32, u64>,
+    /// Transitions of each robot taken into the buffer, by id.
+    #[serde(default)]
+    pub transitions: BTreeMap<u32, u64>,
     /// The learner's tick (lock step: every robot's step; free running:
     /// the fleet's step count).
     pub tick: u64,
@@ -113,26 +128,71 @@ pub fn run_fleet_learner<L: LearnerLink>(
     timeout_s: f32,
     after_tick: &mut dyn FnMut(&mut LearnerRole<L>, &FleetProgress),
 ) -> Result<FleetProgress, RuntimeError> {
-    match fleet.mode {
-        FleetMode::LockStep => lock_step(learner, fleet, timeout_s, after_tick),
-        FleetMode::FreeRunning => free_running(learner, fleet, timeout_s, after_tick),
-    }
+    resume_fleet_learner(learner, fleet, timeout_s, None, after_tick)
 }
 
+/// [`run_fleet_learner`] from `resumed`, the progress a free-running
+/// learner saved in its checkpoint (`None`: from the start).
+///
+/// # Errors
+///
+/// As [`run_fleet_learner`]; [`RuntimeError::Resume`] for a lock-step
+/// learner given a saved progress.
+pub fn resume_fleet_learner<L: LearnerLink>(
+    learner: &mut LearnerRole<L>,
+    fleet: FleetConfig,
+    timeout_s: f32,
+    resumed: Option<FleetProgress>,
+    after_tick: &mut dyn FnMut(&mut LearnerRole<L>, &FleetProgress),
+) -> Result<FleetProgress, RuntimeError> {
+    let end = match (fleet.mode, resumed) {
+        (FleetMode::LockStep, None) => lock_step(learner, fleet, timeout_s, after_tick),
+        (FleetMode::LockStep, Some(_)) => Err(RuntimeError::Resume(
+            "a lock-step learner cannot resume (it keeps no checkpoint): start the fleet again"
+                .into(),
+        )),
+        (FleetMode::FreeRunning, resumed) => {
+            if let Some(p) = &resumed {
+                learner.link_mut().resume_delivery(&p.transitions);
+            }
+            free_running(learner, fleet, timeout_s, resumed, after_tick)
+        }
+    }?;
+    learner.link_mut().finish();
+    Ok(end)
+}
+
+/// The next message. Every robot being gone is not an error here: a robot
+/// process that restarts (or a network that heals) comes back, so the
+/// learner waits up to `timeout_s` for the next message either way.
 fn receive<L: LearnerLink>(
     learner: &mut LearnerRole<L>,
     timeout_s: f32,
     last_tick: Option<u64>,
 ) -> Result<RobotMessage, RuntimeError> {
-    match learner
-        .link_mut()
-        .recv_timeout(Duration::from_secs_f32(timeout_s))?
-    {
-        Some(m) => Ok(m),
-        None => Err(RuntimeError::RobotSilent {
-            last_tick,
-            seconds: timeout_s,
-        }),
+    let deadline = Instant::now() + Duration::from_secs_f32(timeout_s);
+    let mut warned = false;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(RuntimeError::RobotSilent {
+                last_tick,
+                seconds: timeout_s,
+            });
+        }
+        match learner.link_mut().recv_timeout(left) {
+            Ok(Some(m)) => return Ok(m),
+            Ok(None) => {}
+            Err(LinkError::Disconnected { .. }) => {
+                if !warned {
+                    tracing::warn!(
+                        "learner: every robot is gone; waiting up to {timeout_s} s for one to come back"
+                    );
+                    warned = true;
+                }
+                std::thread::sleep(Duration::from_millis(100).min(left));
+            }
+        }
     }
 }
 
@@ -188,7 +248,13 @@ fn lock_step<L: LearnerLink>(
                 .map_or(0, |i| i + 1);
             for m in q.messages.drain(..end) {
                 match m {
-                    RobotMessage::Transition(m) => learner.buffer_mut().push(m.transition),
+                    RobotMessage::Transition(m) => {
+                        *progress
+                            .transitions
+                            .entry(m.transition.robot_id)
+                            .or_default() += 1;
+                        learner.buffer_mut().push(m.transition);
+                    }
                     RobotMessage::Status(s) => {
                         q.processed = Some(s.steps);
                         statuses.push(s);
@@ -205,6 +271,13 @@ fn lock_step<L: LearnerLink>(
             .map(|(id, q)| (*id, q.latest.unwrap_or_default()))
             .collect();
         progress.finished = queues.values().filter(|q| q.finished_at.is_some()).count();
+        progress.finished_at = queues
+            .iter()
+            .filter_map(|(id, q)| q.finished_at.map(|f| (*id, f)))
+            .collect();
+        learner
+            .link_mut()
+            .acknowledge_durable(&progress.transitions);
         after_tick(learner, &progress);
         let all_done = queues
             .values()
@@ -220,30 +293,37 @@ fn free_running<L: LearnerLink>(
     learner: &mut LearnerRole<L>,
     fleet: FleetConfig,
     timeout_s: f32,
+    resumed: Option<FleetProgress>,
     after_tick: &mut dyn FnMut(&mut LearnerRole<L>, &FleetProgress),
 ) -> Result<FleetProgress, RuntimeError> {
     let n = fleet.robots.get();
-    let mut latest: BTreeMap<u32, u64> = BTreeMap::new();
-    let mut finished: BTreeMap<u32, u64> = BTreeMap::new();
-    let mut progress = FleetProgress::default();
+    let mut progress = resumed.unwrap_or_default();
+    if progress.finished_at.len() >= n {
+        return Ok(progress);
+    }
     loop {
-        let last = (!latest.is_empty()).then_some(progress.tick);
+        let last = (!progress.robots.is_empty()).then_some(progress.tick);
         match receive(learner, timeout_s, last)? {
-            RobotMessage::Transition(m) => learner.buffer_mut().push(m.transition),
+            RobotMessage::Transition(m) => {
+                *progress
+                    .transitions
+                    .entry(m.transition.robot_id)
+                    .or_default() += 1;
+                learner.buffer_mut().push(m.transition);
+            }
             RobotMessage::Status(s) => {
-                let steps = latest.entry(s.robot_id).or_default();
+                let steps = progress.robots.entry(s.robot_id).or_default();
                 *steps = (*steps).max(s.steps);
                 if s.finished {
-                    finished.insert(s.robot_id, s.steps);
+                    progress.finished_at.insert(s.robot_id, s.steps);
                 }
-                let fleet_steps = latest.values().sum();
+                let fleet_steps = progress.robots.values().sum();
                 learner.on_fleet_tick(fleet_steps, fleet_steps)?;
                 progress.tick = fleet_steps;
                 progress.fleet_steps = fleet_steps;
-                progress.robots = latest.clone();
-                progress.finished = finished.len();
+                progress.finished = progress.finished_at.len();
                 after_tick(learner, &progress);
-                if finished.len() >= n {
+                if progress.finished >= n {
                     return Ok(progress);
                 }
             }

@@ -7,8 +7,18 @@
 //! Run directory: `config.toml`, `updates.csv`, `replay.safetensors` (the
 //! online transitions, in buffer order), `policy.safetensors` (the frozen
 //! encoder of `--init` + the final actor, loadable by `selfi eval
-//! --controller checkpoint:PATH`) and `learner.json`. No checkpoint yet: a
-//! learner that stops is started again.
+//! --controller checkpoint:PATH`) and `learner.json`.
+//!
+//! **Checkpoints and resume** (free running): every
+//! `checkpoint_every_steps` fleet steps the learner writes
+//! `checkpoint.safetensors` and its `replay-<steps>.safetensors`
+//! ([`crate::runtime::online_checkpoint::write_learner_checkpoint`]:
+//! method, buffer, update log and where each robot was), then tells the
+//! robots that what it holds is durable, so they release it from their
+//! spools. A learner killed at any point (even `kill -9`) continues with
+//! `resume` from its last checkpoint; the robots send it again what came
+//! after. A lock-step learner keeps no checkpoint (its run is reproduced by
+//! starting the fleet again) and refuses `resume`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -17,13 +27,17 @@ use selfi_eval::{HarnessError, atomic_write};
 use serde::Serialize;
 
 use crate::backend::cpu_device;
-use crate::runtime::fleet_learner::{FleetConfig, FleetMode, FleetProgress, run_fleet_learner};
+use crate::runtime::fleet_learner::{FleetConfig, FleetMode, FleetProgress, resume_fleet_learner};
 use crate::runtime::learner_role::{LearnerConfig, LearnerRole};
 use crate::runtime::link::{LearnerLink, LinkStats};
 use crate::runtime::message_validation::MessageLimits;
+use crate::runtime::online_checkpoint::{
+    CHECKPOINT_FILE, LearnerCheckpoint, read_learner_checkpoint, write_learner_checkpoint,
+};
 use crate::runtime::online_config::OnlineConfig;
 use crate::runtime::online_run::{
-    Inputs, OnlinePaths, OnlineProgress, files, load_inputs, write_updates_csv,
+    Inputs, OnlinePaths, OnlineProgress, check_resumable, files, load_inputs, run_json,
+    write_updates_csv,
 };
 use crate::runtime::robot_run::refuse_used_dir;
 use crate::runtime::runtime_error::RuntimeError;
@@ -48,6 +62,8 @@ pub enum LearnerRunProgress {
         online: usize,
         /// Offline transitions in the buffer.
         offline: usize,
+        /// Version of the newest weights published.
+        latest_version: u64,
     },
     /// Writing the run directory.
     Saving,
@@ -92,23 +108,43 @@ pub fn load_learner_inputs(
     paths: &OnlinePaths,
     progress: &mut dyn FnMut(LearnerRunProgress),
 ) -> Result<(LearnerInputs, MessageLimits), RuntimeError> {
-    if paths.resume {
-        return Err(RuntimeError::Resume(
-            "a networked learner cannot resume yet: start it in a new --out".into(),
-        ));
-    }
-    refuse_used_dir(&paths.out)?;
-    let inputs = load_inputs(config, paths, &mut |p| {
+    let resumed = if paths.resume {
+        if !paths.out.join(CHECKPOINT_FILE).is_file() {
+            return Err(RuntimeError::Resume(format!(
+                "{} holds no {CHECKPOINT_FILE} to resume from (a learner writes its first one after checkpoint_every_steps = {} fleet steps; before that, start it again in a new --out)",
+                paths.out.display(),
+                config.checkpoint_every_steps
+            )));
+        }
+        let state = read_learner_checkpoint(&paths.out)?;
+        check_resumable(&state.config, &run_json(config, paths))?;
+        Some(state)
+    } else {
+        refuse_used_dir(&paths.out)?;
+        None
+    };
+    let mut inputs = load_inputs(config, paths, &mut |p| {
         if let OnlineProgress::OfflineTransitions(done, of) = p {
             progress(LearnerRunProgress::OfflineTransitions(done, of));
         }
     })?;
+    if let Some(state) = &resumed {
+        inputs.method.load(&state.checkpoint)?;
+        inputs.buffer.load_online(&state.replay_file)?;
+    }
     let limits = MessageLimits::for_policy(&inputs.policy_config);
-    Ok((LearnerInputs(inputs), limits))
+    Ok((LearnerInputs(inputs, resumed), limits))
 }
 
-/// Inputs loaded by [`load_learner_inputs`].
-pub struct LearnerInputs(Inputs);
+/// Inputs loaded by [`load_learner_inputs`] (and the checkpoint to resume from).
+pub struct LearnerInputs(Inputs, Option<LearnerCheckpoint>);
+
+impl LearnerInputs {
+    /// Fleet steps of the checkpoint it resumes from (`None`: a new run).
+    pub fn resumed_from(&self) -> Option<u64> {
+        self.1.as_ref().map(|s| s.fleet.fleet_steps)
+    }
+}
 
 impl std::fmt::Debug for LearnerInputs {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -134,13 +170,14 @@ pub fn run_learner<L: LearnerLink>(
     fleet: FleetConfig,
     progress: &mut dyn FnMut(LearnerRunProgress, &mut L),
 ) -> Result<LearnerReport, RuntimeError> {
+    let LearnerInputs(inputs, resumed) = inputs;
     let Inputs {
         mut policy,
         policy_config,
         method,
         buffer,
         ..
-    } = inputs.0;
+    } = inputs;
     let out = paths.out.as_path();
     let batch = config.batch();
     let learner_config = LearnerConfig {
@@ -150,26 +187,64 @@ pub fn run_learner<L: LearnerLink>(
         robot_timeout_s: config.robot_timeout_s,
         max_nonfinite_updates: config.max_nonfinite_updates,
     };
-    let mut learner = LearnerRole::new(link, method, buffer, config.schedule, learner_config)?;
+    let learner = LearnerRole::new(link, method, buffer, config.schedule, learner_config)?;
+    let (mut learner, resumed_fleet) = match resumed {
+        Some(state) => (learner.with_progress(state.learner), Some(state.fleet)),
+        None => (learner, None),
+    };
     std::fs::create_dir_all(out).map_err(|e| RuntimeError::io(out, e))?;
     atomic_write(out.join(files::CONFIG), config.to_toml().as_bytes())
         .map_err(HarnessError::from)?;
-    let fleet_end = run_fleet_learner(&mut learner, fleet, config.robot_timeout_s, &mut |l, f| {
-        let (updates, online, offline) = (
-            l.method().updates(),
-            l.buffer().online_len(),
-            l.buffer().offline_len(),
-        );
-        progress(
-            LearnerRunProgress::Fleet {
-                fleet: f.clone(),
-                updates,
-                online,
-                offline,
-            },
-            l.link_mut(),
-        );
-    })?;
+    let run_config = run_json(config, paths);
+    let every = config.checkpoint_every_steps;
+    let checkpoints = fleet.mode == FleetMode::FreeRunning;
+    let mut next_checkpoint = resumed_fleet
+        .as_ref()
+        .map_or(every, |f| f.fleet_steps + every);
+    let mut checkpoint_error: Option<RuntimeError> = None;
+    let fleet_run = resume_fleet_learner(
+        &mut learner,
+        fleet,
+        config.robot_timeout_s,
+        resumed_fleet,
+        &mut |l, f| {
+            if checkpoints && f.fleet_steps >= next_checkpoint && checkpoint_error.is_none() {
+                next_checkpoint = f.fleet_steps + every;
+                match write_learner_checkpoint(
+                    out,
+                    &policy_config,
+                    run_config.clone(),
+                    l.method(),
+                    l.buffer(),
+                    l.progress(),
+                    f,
+                ) {
+                    Ok(_) => l.link_mut().acknowledge_durable(&f.transitions),
+                    Err(e) => checkpoint_error = Some(e),
+                }
+            }
+            let (updates, online, offline) = (
+                l.method().updates(),
+                l.buffer().online_len(),
+                l.buffer().offline_len(),
+            );
+            let latest_version = l.progress().latest_version;
+            progress(
+                LearnerRunProgress::Fleet {
+                    fleet: f.clone(),
+                    updates,
+                    online,
+                    offline,
+                    latest_version,
+                },
+                l.link_mut(),
+            );
+        },
+    );
+    if let Some(e) = checkpoint_error {
+        return Err(e);
+    }
+    let fleet_end = fleet_run?;
     progress(LearnerRunProgress::Saving, learner.link_mut());
     let link_stats = learner.link().stats().clone();
     let (method, buffer, learner_progress) = learner.into_parts();

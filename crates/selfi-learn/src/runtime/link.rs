@@ -21,10 +21,14 @@
 //! (`selfi/<fleet>/<robot_id>/transitions`, `.../status`,
 //! `selfi/<fleet>/policy/actor`, `selfi/<fleet>/learner/status`), checks
 //! a size limit before deserialising, runs the same validation on receipt,
-//! and watches liveliness tokens. [`crate::runtime::robot_run`] and
-//! [`crate::runtime::learner_run`] run each role alone over any link. Not
-//! yet there: a bounded on-disk queue of unsent transitions on the robot,
-//! and resending them on reconnect. The roles do not change.
+//! and watches liveliness tokens; its robot end keeps every transition in a
+//! bounded, crash-safe spool until the learner acknowledges it durable, and
+//! sends again what a learner that was away or restarted lacks.
+//! [`crate::runtime::robot_run`] and [`crate::runtime::learner_run`] run
+//! each role alone over any link; the delivery methods
+//! ([`RobotLink::deliver_all`], [`LearnerLink::acknowledge_durable`],
+//! [`LearnerLink::resume_delivery`], [`LearnerLink::finish`]) do nothing
+//! on a link that cannot lose messages, such as the in-process one.
 
 use std::collections::BTreeMap;
 use std::time::Duration;
@@ -108,6 +112,14 @@ pub trait RobotLink: Send {
     /// [`LinkError::Disconnected`] if the learner is gone and nothing is queued.
     fn poll(&mut self) -> Result<Vec<LearnerMessage>, LinkError>;
 
+    /// Waits, at most `timeout`, until the learner has everything this
+    /// robot sent; returns how many transitions it still lacks (default:
+    /// `0`, a link that cannot lose messages).
+    fn deliver_all(&mut self, timeout: Duration) -> u64 {
+        let _ = timeout;
+        0
+    }
+
     /// Message counters.
     fn stats(&self) -> &LinkStats;
 }
@@ -135,6 +147,22 @@ pub trait LearnerLink: Send {
     ///
     /// [`LinkError::Disconnected`] if no robot can receive it.
     fn publish_status(&mut self, status: LearnerStatus) -> Result<(), LinkError>;
+
+    /// Tells the robots that their first `transitions[robot_id]`
+    /// transitions are durable (in a checkpoint, or in the buffer of a
+    /// learner that keeps none), so they may forget them (default: nothing).
+    fn acknowledge_durable(&mut self, transitions: &BTreeMap<u32, u64>) {
+        let _ = transitions;
+    }
+
+    /// A resumed learner holds the first `transitions[robot_id]`
+    /// transitions of each robot: expect the next ones (default: nothing).
+    fn resume_delivery(&mut self, transitions: &BTreeMap<u32, u64>) {
+        let _ = transitions;
+    }
+
+    /// The learner is done: tell every robot what it has (default: nothing).
+    fn finish(&mut self) {}
 
     /// Message counters.
     fn stats(&self) -> &LinkStats;

@@ -22,7 +22,9 @@ pub mod runtime_error;
 pub mod training_figures;
 pub mod update_schedule;
 
-pub use fleet_learner::{FleetConfig, FleetMode, FleetProgress, run_fleet_learner};
+pub use fleet_learner::{
+    FleetConfig, FleetMode, FleetProgress, resume_fleet_learner, run_fleet_learner,
+};
 pub use in_process::{InProcessLearnerLink, InProcessRobotLink, in_process_fleet, in_process_link};
 pub use learner_role::{LearnerConfig, LearnerProgress, LearnerRole, UpdateRow};
 pub use learner_run::{
@@ -37,7 +39,8 @@ pub use messages::{
 };
 pub use method_factory::build_method;
 pub use online_checkpoint::{
-    CHECKPOINT_FILE, RunCheckpoint, read_run_checkpoint, write_run_checkpoint,
+    CHECKPOINT_FILE, LearnerCheckpoint, RunCheckpoint, read_learner_checkpoint,
+    read_run_checkpoint, write_learner_checkpoint, write_run_checkpoint,
 };
 pub use online_config::{BatchComposition, FinalEvaluation, OnlineConfig, OnlineMethod};
 pub use online_run::{

@@ -30,6 +30,7 @@ use serde::{Deserialize, Serialize};
 use crate::checkpoint::{Checkpoint, CheckpointWriter, StoredTensor};
 use crate::online::{ActorWeights, Method, ReplayBuffer};
 use crate::policy::PolicyConfig;
+use crate::runtime::fleet_learner::FleetProgress;
 use crate::runtime::learner_role::{LearnerProgress, UpdateRow};
 use crate::runtime::messages::WeightsMessage;
 use crate::runtime::robot_role::{RobotSnapshot, RobotStats, VersionSwap};
@@ -182,28 +183,7 @@ pub fn write_run_checkpoint(
     let mut writer = CheckpointWriter::new(meta);
     method.save(&mut writer)?;
 
-    let state = LearnerState {
-        processed: learner.processed,
-        latest_version: learner.latest_version,
-        deferred_ticks: learner.deferred_ticks,
-        columns: learner.columns.clone(),
-        published: learner.published.clone(),
-        replay_file: replay_name.clone(),
-    };
-    add_bytes(&mut writer, "runtime.learner.state", &json_bytes(&state));
-    let cols = learner.columns.len();
-    let rows = learner.log.len();
-    let values: Vec<f32> = learner
-        .log
-        .iter()
-        .flat_map(|r| (0..cols).map(|c| r.values.get(c).copied().unwrap_or(f32::NAN)))
-        .collect();
-    writer.add_tensor("runtime.learner.log_values", vec![rows, cols], values);
-    writer.add_tensor(
-        "runtime.learner.log_index",
-        vec![rows, 4],
-        u64_words(learner.log.iter().flat_map(|r| [r.update, r.tick])),
-    );
+    add_learner_state(&mut writer, learner, &replay_name);
 
     let robot_state = RobotState {
         steps: robot.steps,
@@ -238,8 +218,12 @@ pub fn write_run_checkpoint(
     }
     let path = dir.join(CHECKPOINT_FILE);
     writer.write(&path)?;
+    remove_other_replays(dir, &replay_name);
+    Ok(path)
+}
 
-    // The checkpoint now names `replay_name`: older replay files may go.
+/// The checkpoint now names `replay_name`: older replay files may go.
+fn remove_other_replays(dir: &Path, replay_name: &str) {
     if let Ok(entries) = std::fs::read_dir(dir) {
         for entry in entries.flatten() {
             let name = entry.file_name().to_string_lossy().into_owned();
@@ -249,31 +233,50 @@ pub fn write_run_checkpoint(
             }
         }
     }
-    Ok(path)
 }
 
-/// Reads the checkpoint of the run in `dir`.
-///
-/// # Errors
-///
-/// [`RuntimeError::Learn`] if the file is missing or damaged,
-/// [`RuntimeError::Resume`] if its runtime state is.
-pub fn read_run_checkpoint(dir: &Path) -> Result<RunCheckpoint, RuntimeError> {
-    let checkpoint = Checkpoint::read(&dir.join(CHECKPOINT_FILE))?;
-    let parse = |name: &str| -> Result<Vec<u8>, RuntimeError> { read_bytes(&checkpoint, name) };
-    let learner_state: LearnerState = serde_json::from_slice(&parse("runtime.learner.state")?)
-        .map_err(|e| resume_error(&checkpoint, format!("runtime.learner.state: {e}")))?;
-    let robot_state: RobotState = serde_json::from_slice(&parse("runtime.robot.state")?)
-        .map_err(|e| resume_error(&checkpoint, format!("runtime.robot.state: {e}")))?;
+/// `runtime.learner.*`: the learner's progress and its replay file's name.
+fn add_learner_state(writer: &mut CheckpointWriter, learner: &LearnerProgress, replay_name: &str) {
+    let state = LearnerState {
+        processed: learner.processed,
+        latest_version: learner.latest_version,
+        deferred_ticks: learner.deferred_ticks,
+        columns: learner.columns.clone(),
+        published: learner.published.clone(),
+        replay_file: replay_name.to_string(),
+    };
+    add_bytes(writer, "runtime.learner.state", &json_bytes(&state));
+    let cols = learner.columns.len();
+    let rows = learner.log.len();
+    let values: Vec<f32> = learner
+        .log
+        .iter()
+        .flat_map(|r| (0..cols).map(|c| r.values.get(c).copied().unwrap_or(f32::NAN)))
+        .collect();
+    writer.add_tensor("runtime.learner.log_values", vec![rows, cols], values);
+    writer.add_tensor(
+        "runtime.learner.log_index",
+        vec![rows, 4],
+        u64_words(learner.log.iter().flat_map(|r| [r.update, r.tick])),
+    );
+}
 
-    let values = tensor(&checkpoint, "runtime.learner.log_values")?;
-    let index = tensor(&checkpoint, "runtime.learner.log_index")?;
+/// Reads `runtime.learner.*` back: the progress and the replay file (which must exist).
+fn read_learner_state(
+    checkpoint: &Checkpoint,
+    dir: &Path,
+) -> Result<(LearnerProgress, PathBuf), RuntimeError> {
+    let learner_state: LearnerState =
+        serde_json::from_slice(&read_bytes(checkpoint, "runtime.learner.state")?)
+            .map_err(|e| resume_error(checkpoint, format!("runtime.learner.state: {e}")))?;
+    let values = tensor(checkpoint, "runtime.learner.log_values")?;
+    let index = tensor(checkpoint, "runtime.learner.log_index")?;
     let cols = learner_state.columns.len();
     let index = words_u64(&index.values);
     let rows = index.len() / 2;
     if values.values.len() != rows * cols {
         return Err(resume_error(
-            &checkpoint,
+            checkpoint,
             "the update log's values and indices disagree".into(),
         ));
     }
@@ -292,6 +295,99 @@ pub fn read_run_checkpoint(dir: &Path) -> Result<RunCheckpoint, RuntimeError> {
         log,
         published: learner_state.published,
     };
+    let replay_file = dir.join(&learner_state.replay_file);
+    if !replay_file.exists() {
+        return Err(resume_error(
+            checkpoint,
+            format!("its replay file {} is missing", replay_file.display()),
+        ));
+    }
+    Ok((learner, replay_file))
+}
+
+/// The checkpoint of a networked learner (`selfi learner`), read back.
+#[derive(Debug)]
+pub struct LearnerCheckpoint {
+    /// The checkpoint file (for [`Method::load`]).
+    pub checkpoint: Checkpoint,
+    /// The resolved configuration and inputs it was written with.
+    pub config: serde_json::Value,
+    /// The learner's progress.
+    pub learner: LearnerProgress,
+    /// Where the fleet was.
+    pub fleet: FleetProgress,
+    /// The replay file of the buffer's online part.
+    pub replay_file: PathBuf,
+}
+
+/// Writes a networked learner's checkpoint into `dir`: as
+/// [`write_run_checkpoint`], with `runtime.fleet.state` (the
+/// [`FleetProgress`] as JSON: each robot's steps, finished status and
+/// transitions in the buffer) in place of the robot's snapshot.
+///
+/// # Errors
+///
+/// [`RuntimeError::Learn`] if a file cannot be written or a tensor read.
+pub fn write_learner_checkpoint(
+    dir: &Path,
+    policy_config: &PolicyConfig,
+    run_config: serde_json::Value,
+    method: &dyn Method,
+    buffer: &ReplayBuffer,
+    learner: &LearnerProgress,
+    fleet: &FleetProgress,
+) -> Result<PathBuf, RuntimeError> {
+    let replay_name = replay_file_name(fleet.fleet_steps);
+    buffer.save_online(&dir.join(&replay_name))?;
+    let meta = policy_config
+        .checkpoint_meta(method.name())
+        .with_counter(STEPS_COUNTER, fleet.fleet_steps)
+        .with_counter(UPDATES_COUNTER, method.updates())
+        .with_config(run_config);
+    let mut writer = CheckpointWriter::new(meta);
+    method.save(&mut writer)?;
+    add_learner_state(&mut writer, learner, &replay_name);
+    add_bytes(&mut writer, "runtime.fleet.state", &json_bytes(fleet));
+    let path = dir.join(CHECKPOINT_FILE);
+    writer.write(&path)?;
+    remove_other_replays(dir, &replay_name);
+    Ok(path)
+}
+
+/// Reads the checkpoint of the networked learner in `dir`.
+///
+/// # Errors
+///
+/// [`RuntimeError::Learn`] if the file is missing or damaged,
+/// [`RuntimeError::Resume`] if its runtime state is (e.g. the checkpoint of
+/// an in-process run, which has no `runtime.fleet.state`).
+pub fn read_learner_checkpoint(dir: &Path) -> Result<LearnerCheckpoint, RuntimeError> {
+    let checkpoint = Checkpoint::read(&dir.join(CHECKPOINT_FILE))?;
+    let fleet: FleetProgress =
+        serde_json::from_slice(&read_bytes(&checkpoint, "runtime.fleet.state")?)
+            .map_err(|e| resume_error(&checkpoint, format!("runtime.fleet.state: {e}")))?;
+    let (learner, replay_file) = read_learner_state(&checkpoint, dir)?;
+    Ok(LearnerCheckpoint {
+        config: checkpoint.meta().config.clone(),
+        checkpoint,
+        learner,
+        fleet,
+        replay_file,
+    })
+}
+
+/// Reads the checkpoint of the run in `dir`.
+///
+/// # Errors
+///
+/// [`RuntimeError::Learn`] if the file is missing or damaged,
+/// [`RuntimeError::Resume`] if its runtime state is.
+pub fn read_run_checkpoint(dir: &Path) -> Result<RunCheckpoint, RuntimeError> {
+    let checkpoint = Checkpoint::read(&dir.join(CHECKPOINT_FILE))?;
+    let parse = |name: &str| -> Result<Vec<u8>, RuntimeError> { read_bytes(&checkpoint, name) };
+    let robot_state: RobotState = serde_json::from_slice(&parse("runtime.robot.state")?)
+        .map_err(|e| resume_error(&checkpoint, format!("runtime.robot.state: {e}")))?;
+    let (learner, replay_file) = read_learner_state(&checkpoint, dir)?;
 
     let actions = tensor(&checkpoint, "runtime.robot.actions")?;
     let actions = actions
@@ -326,13 +422,6 @@ pub fn read_run_checkpoint(dir: &Path) -> Result<RunCheckpoint, RuntimeError> {
         stats: robot_state.stats,
         swaps: robot_state.swaps,
     };
-    let replay_file = dir.join(&learner_state.replay_file);
-    if !replay_file.exists() {
-        return Err(resume_error(
-            &checkpoint,
-            format!("its replay file {} is missing", replay_file.display()),
-        ));
-    }
     Ok(RunCheckpoint {
         config: checkpoint.meta().config.clone(),
         checkpoint,

@@ -326,7 +326,7 @@ pub(crate) fn load_inputs(
 }
 
 /// The `config` header of the run's checkpoints.
-fn run_json(config: &OnlineConfig, paths: &OnlinePaths) -> serde_json::Value {
+pub(crate) fn run_json(config: &OnlineConfig, paths: &OnlinePaths) -> serde_json::Value {
     let inputs = RunInputs {
         init: paths.init.clone(),
         pednet: paths.pednet.clone(),
@@ -361,7 +361,7 @@ fn strip(value: &mut serde_json::Value, dotted: &str) {
 }
 
 /// Refuses a checkpoint written by another configuration or other inputs.
-fn check_resumable(
+pub(crate) fn check_resumable(
     stored: &serde_json::Value,
     wanted: &serde_json::Value,
 ) -> Result<(), RuntimeError> {

@@ -423,6 +423,11 @@ impl<L: RobotLink> RobotRole<L> {
         &self.link
     }
 
+    /// The link, to wait for delivery at the end ([`RobotLink::deliver_all`]).
+    pub fn link_mut(&mut self) -> &mut L {
+        &mut self.link
+    }
+
     /// Version of the actor in use.
     pub fn actor_version(&self) -> u64 {
         self.actor_version

@@ -7,7 +7,10 @@
 //!
 //! Run directory: `config.toml`, `trajectory.jsonl`, `laps.csv`,
 //! `summary.json`, `map.svg` and `robot.json` (counters, weight swaps,
-//! link counters). No checkpoint: a robot that stops is started again.
+//! link counters, transitions the learner still lacked at the end), and
+//! the link's spool in `spool/` if it keeps one there. No checkpoint: a
+//! robot that stops is started again (with the same spool, it first sends
+//! what the learner lacks).
 
 use std::cell::RefCell;
 use std::panic::AssertUnwindSafe;
@@ -23,9 +26,11 @@ use serde::Serialize;
 
 use crate::backend::cpu_device;
 use crate::checkpoint::Checkpoint;
+use crate::online::method_policy;
 use crate::policy::{Policy, PolicyConfig};
 use crate::runtime::link::{LinkStats, RobotLink};
-use crate::runtime::online_config::OnlineConfig;
+use crate::runtime::method_factory::build_method;
+use crate::runtime::online_config::{OnlineConfig, OnlineMethod};
 use crate::runtime::online_run::files;
 use crate::runtime::robot_role::{
     EpisodeAborted, RobotController, RobotObserver, RobotRole, RobotStats, VersionSwap, WeightSync,
@@ -34,14 +39,20 @@ use crate::runtime::runtime_error::RuntimeError;
 
 /// The robot's report in its run directory.
 pub const ROBOT_REPORT: &str = "robot.json";
+/// The default spool directory inside the run directory (the only entry a
+/// new run directory may already hold).
+pub const SPOOL_DIR: &str = "spool";
 
 /// Where a robot reads and writes.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RobotPaths {
     /// Policy checkpoint to start from (frozen encoder + initial actor).
     pub init: PathBuf,
-    /// Run directory (created; must be new or empty).
+    /// Run directory (created; must be new, empty, or hold only [`SPOOL_DIR`]).
     pub out: PathBuf,
+    /// After the last lap, how long to wait for the learner to have every
+    /// transition ([`RobotLink::deliver_all`]).
+    pub deliver_timeout: std::time::Duration,
 }
 
 /// What the robot is doing.
@@ -85,6 +96,8 @@ pub struct RobotReport {
     pub swaps: Vec<VersionSwap>,
     /// The link's counters.
     pub link: LinkStats,
+    /// Transitions the learner still lacked when the robot stopped waiting.
+    pub undelivered: u64,
 }
 
 #[derive(Serialize)]
@@ -96,9 +109,16 @@ struct RobotJson<'a> {
     robot: &'a RobotStats,
     swaps: &'a [VersionSwap],
     link: &'a LinkStats,
+    undelivered: u64,
 }
 
-/// Checks and loads `--init` and the scenario; nothing is written.
+/// Checks and loads `--init` and the scenario; nothing is written. The
+/// robot starts with the method's own actor, as in the in-process run:
+/// `--init`'s for SELFI and SACSoN fine-tuning, the method's export for the
+/// TD3-family baselines (FastRLAP's actor, Residual RL's residual policy
+/// over its base; their fresh parts drawn from `config.seed`, so a robot
+/// given the learner's seed starts with exactly the learner's actor, and
+/// any other robot with one that differs only until the first weights).
 ///
 /// # Errors
 ///
@@ -120,6 +140,20 @@ pub fn load_robot_policy(
     let checkpoint = Checkpoint::read(init).map_err(|e| input(e.to_string()))?;
     let (policy, policy_config) =
         Policy::from_checkpoint(&checkpoint, &cpu_device()).map_err(|e| input(e.to_string()))?;
+    let (policy, policy_config) = match config.method {
+        OnlineMethod::Selfi | OnlineMethod::SacsonFt | OnlineMethod::SacsonFtMatched => {
+            (policy, policy_config)
+        }
+        OnlineMethod::Td3
+        | OnlineMethod::Fastrlap
+        | OnlineMethod::ResidualRl
+        | OnlineMethod::ResidualRlSacson => {
+            let device = cpu_device();
+            let method = build_method(config, &checkpoint, None, &device)
+                .map_err(|e| input(e.to_string()))?;
+            method_policy(&*method, policy.encoder, &device).map_err(|e| input(e.to_string()))?
+        }
+    };
     let h = policy_config.input_size();
     if h != config.sim.camera.size {
         return Err(input(format!(
@@ -137,14 +171,25 @@ pub fn load_robot_policy(
 ///
 /// [`RuntimeError::OutDirInUse`].
 pub fn refuse_used_dir(out: &Path) -> Result<(), RuntimeError> {
+    refuse_used_dir_but(out, None)
+}
+
+/// [`refuse_used_dir`], letting `allowed` (one entry name) be there.
+fn refuse_used_dir_but(out: &Path, allowed: Option<&str>) -> Result<(), RuntimeError> {
     match std::fs::read_dir(out) {
-        Ok(mut entries) => match entries.next() {
-            Some(_) => Err(RuntimeError::OutDirInUse(format!(
-                "run directory {} exists and is not empty: choose another --out",
-                out.display()
-            ))),
-            None => Ok(()),
-        },
+        Ok(entries) => {
+            let used = entries
+                .flatten()
+                .any(|e| Some(e.file_name().to_string_lossy().as_ref()) != allowed);
+            if used {
+                Err(RuntimeError::OutDirInUse(format!(
+                    "run directory {} exists and is not empty: choose another --out",
+                    out.display()
+                )))
+            } else {
+                Ok(())
+            }
+        }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
         Err(e) => Err(RuntimeError::io(out, e)),
     }
@@ -169,7 +214,7 @@ pub fn run_robot<L: RobotLink>(
     progress: &mut dyn FnMut(RobotProgress, &L),
 ) -> Result<RobotReport, RuntimeError> {
     let out = paths.out.as_path();
-    refuse_used_dir(out)?;
+    refuse_used_dir_but(out, Some(SPOOL_DIR))?;
     let (scenario, policy, policy_config) = loaded;
     let role = RobotRole::new(
         policy,
@@ -244,6 +289,14 @@ pub fn run_robot<L: RobotLink>(
     };
     writer.finish().map_err(HarnessError::from)?;
     role.finish()?;
+    let undelivered = role.link_mut().deliver_all(paths.deliver_timeout);
+    if undelivered > 0 {
+        tracing::warn!(
+            "robot {}: the learner still lacks {undelivered} transition(s) after {:.0} s; they stay in the spool",
+            config.robot.robot_id,
+            paths.deliver_timeout.as_secs_f32()
+        );
+    }
 
     progress(RobotProgress::Scoring, role.link());
     let laps = score_run(out, &config.metrics, &config.shortest_path)?;
@@ -255,6 +308,7 @@ pub fn run_robot<L: RobotLink>(
         stats: role.stats().clone(),
         swaps: role.swaps().to_vec(),
         link: role.link().stats().clone(),
+        undelivered,
     };
     let json = RobotJson {
         robot_id: config.robot.robot_id,
@@ -264,6 +318,7 @@ pub fn run_robot<L: RobotLink>(
         robot: &report.stats,
         swaps: &report.swaps,
         link: &report.link,
+        undelivered: report.undelivered,
     };
     let text = serde_json::to_string_pretty(&json).expect("the report serialises") + "\n";
     atomic_write(out.join(ROBOT_REPORT), text.as_bytes()).map_err(HarnessError::from)?;

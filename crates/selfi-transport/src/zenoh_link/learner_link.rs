@@ -1,13 +1,18 @@
 //! The learner's end of the Zenoh link: receives every robot's transitions
 //! and status of one fleet, publishes the actor weights and its status to
-//! all of them, and keeps track of which robots are alive (their
-//! liveliness tokens).
+//! all of them, acknowledges each robot's transitions
+//! (`selfi/<fleet>/learner/ack/<robot_id>`, [`crate::ack`]) and keeps track
+//! of which robots are alive (their liveliness tokens).
 //!
 //! Each robot's messages arrive in the order it sent them (one reliable
-//! session per robot); the learner also checks each robot's sequence
-//! numbers per key: a repeated number is dropped as a duplicate (kind
-//! `duplicate`), a gap is counted in [`RobotPresence::missing`]. A robot
-//! whose token reappears (a restarted process) starts its numbering afresh.
+//! session per robot). Transitions are taken strictly in sequence order per
+//! robot: a repeated number is dropped as a duplicate (kind `duplicate`),
+//! one past a gap is dropped too (kind `out_of_order`, counted in
+//! [`RobotPresence::out_of_order`]) and the next acknowledgement asks the
+//! robot to send again from the gap. A robot's numbering survives its
+//! restarts: a new process takes it from the learner's acknowledgement.
+//! Statuses are snapshots: any number at or above the next expected one is
+//! taken.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
@@ -22,9 +27,10 @@ use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 
+use crate::ack::{ACK_INTERVAL_MS, TransitionAck};
 use crate::keys::{self, FleetName};
 use crate::message_kind::MessageKind;
-use crate::wire::{Envelope, encode_learner_message};
+use crate::wire::{Envelope, encode_learner_message, encode_transition_ack};
 use crate::wire_error::WireError;
 use crate::wire_receiver::WireReceiver;
 use crate::zenoh_link::inbox::{Inbound, liveliness_callback, message_callback};
@@ -39,10 +45,26 @@ pub struct RobotPresence {
     pub alive: bool,
     /// Messages accepted from it.
     pub received: u64,
-    /// Sequence numbers skipped (messages that never arrived).
-    pub missing: u64,
+    /// Transitions dropped because one before them was missing (the robot
+    /// sends them again).
+    pub out_of_order: u64,
     /// Next expected sequence number of its transitions and its status.
     next_sequence: [u64; 2],
+    /// Transitions below this number are durable.
+    durable: u64,
+    /// When it was last acknowledged.
+    last_ack: Option<Instant>,
+    /// Ask it to go back to `next_sequence[0]` in the next acknowledgement.
+    resend: bool,
+    /// When a resend was last asked for.
+    last_resend: Option<Instant>,
+}
+
+impl RobotPresence {
+    /// The next transition sequence number expected.
+    pub fn next_transition(&self) -> u64 {
+        self.next_sequence[0]
+    }
 }
 
 /// The learner's end of a Zenoh link.
@@ -61,7 +83,19 @@ pub struct ZenohLearnerLink {
     robots: BTreeMap<u32, RobotPresence>,
     weights_seq: u64,
     status_seq: u64,
+    ack_seq: u64,
+    latest_version: u64,
+    incarnation: u64,
     stats: LinkStats,
+}
+
+/// A number that differs between two learner processes (time and process
+/// id; it never reaches the learning, so it need not be seeded).
+fn draw_incarnation() -> u64 {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    nanos ^ (u64::from(std::process::id()) << 32)
 }
 
 impl std::fmt::Debug for ZenohLearnerLink {
@@ -152,8 +186,16 @@ impl ZenohLearnerLink {
             robots: BTreeMap::new(),
             weights_seq: 0,
             status_seq: 0,
+            ack_seq: 0,
+            latest_version: 0,
+            incarnation: draw_incarnation(),
             stats: LinkStats::default(),
         })
+    }
+
+    /// This learner process's incarnation (see [`crate::ack`]).
+    pub fn incarnation(&self) -> u64 {
+        self.incarnation
     }
 
     /// Every robot seen (by token or message), by id.
@@ -172,9 +214,9 @@ impl ZenohLearnerLink {
             .collect()
     }
 
-    /// Sequence numbers skipped, all robots together.
-    pub fn missing(&self) -> u64 {
-        self.robots.values().map(|p| p.missing).sum()
+    /// Transitions dropped out of order (and asked for again), all robots together.
+    pub fn out_of_order(&self) -> u64 {
+        self.robots.values().map(|p| p.out_of_order).sum()
     }
 
     /// Closes the session, first sending what is queued.
@@ -195,14 +237,66 @@ impl ZenohLearnerLink {
         {
             let p = self.robots.entry(id).or_default();
             if *alive && !p.alive {
-                // A new process under this id numbers its messages from 0.
-                p.next_sequence = [0, 0];
+                // Acknowledge at once: a robot waits for it to number and
+                // (re)send its transitions.
+                p.last_ack = None;
             }
             p.alive = *alive;
         }
     }
 
+    /// Acknowledges every live robot whose last acknowledgement is older
+    /// than [`ACK_INTERVAL_MS`] (all of them with `force`).
+    fn acknowledge(&mut self, force: bool) {
+        let now = Instant::now();
+        let due: Vec<u32> = self
+            .robots
+            .iter()
+            .filter(|(_, p)| {
+                p.alive
+                    && (force
+                        || p.last_ack.is_none_or(|t| {
+                            now.duration_since(t) >= Duration::from_millis(ACK_INTERVAL_MS)
+                        }))
+            })
+            .map(|(id, _)| *id)
+            .collect();
+        for id in due {
+            let p = self.robots.get_mut(&id).expect("a robot just listed");
+            let ack = TransitionAck {
+                next_transition: p.next_sequence[0],
+                durable_transition: p.durable.min(p.next_sequence[0]),
+                next_status: p.next_sequence[1],
+                incarnation: self.incarnation,
+                resend: p.resend,
+            };
+            p.resend = false;
+            p.last_ack = Some(now);
+            let envelope = Envelope::new(self.fleet.clone(), self.ack_seq, self.latest_version);
+            self.ack_seq += 1;
+            match encode_transition_ack(&envelope, id, &ack) {
+                Ok(bytes) => {
+                    let key = keys::ack(&self.fleet, id);
+                    if let Err(e) = self
+                        .session
+                        .put(key, bytes)
+                        .congestion_control(CongestionControl::Block)
+                        .wait()
+                    {
+                        tracing::warn!("learner: acknowledgement to robot {id} not sent: {e}");
+                    }
+                }
+                Err(e) => tracing::warn!("learner: acknowledgement to robot {id}: {e}"),
+            }
+        }
+    }
+
     fn publish(&mut self, message: &LearnerMessage) -> Result<(), LinkError> {
+        self.drain();
+        self.acknowledge(false);
+        if let LearnerMessage::Weights(w) = message {
+            self.latest_version = self.latest_version.max(w.weights.version);
+        }
         let (publisher, sequence, version) = match message {
             LearnerMessage::Weights(w) => (&self.actor, &mut self.weights_seq, w.weights.version),
             LearnerMessage::Status(s) => (&self.status, &mut self.status_seq, s.latest_version),
@@ -248,7 +342,8 @@ impl ZenohLearnerLink {
             }
         };
         let id = decoded.header.robot_id?;
-        let lane = usize::from(decoded.header.kind == MessageKind::RobotStatus);
+        let is_status = decoded.header.kind == MessageKind::RobotStatus;
+        let lane = usize::from(is_status);
         let presence = self.robots.entry(id).or_default();
         let expected = presence.next_sequence[lane];
         let sequence = decoded.header.sequence;
@@ -259,19 +354,32 @@ impl ZenohLearnerLink {
                 .dropped_by_kind
                 .entry("duplicate".to_string())
                 .or_default() += 1;
-            tracing::warn!(
+            tracing::debug!(
                 "learner: dropped a duplicate {} of robot {id} (sequence {sequence}, expected {expected})",
                 decoded.header.kind.name()
             );
             return None;
         }
-        if sequence > expected {
-            presence.missing += sequence - expected;
-            tracing::warn!(
-                "learner: robot {id} skipped {} {} message(s) (sequence {sequence}, expected {expected})",
-                sequence - expected,
-                decoded.header.kind.name()
-            );
+        if sequence > expected && !is_status {
+            presence.out_of_order += 1;
+            self.stats.dropped += 1;
+            *self
+                .stats
+                .dropped_by_kind
+                .entry("out_of_order".to_string())
+                .or_default() += 1;
+            let ask = presence
+                .last_resend
+                .is_none_or(|t| t.elapsed() >= Duration::from_millis(2 * ACK_INTERVAL_MS));
+            if ask {
+                tracing::info!(
+                    "learner: robot {id} sent transition {sequence} while {expected} is next: asking it to send again from {expected}"
+                );
+                presence.resend = true;
+                presence.last_resend = Some(Instant::now());
+                presence.last_ack = None;
+            }
+            return None;
         }
         presence.next_sequence[lane] = sequence + 1;
         presence.received += 1;
@@ -288,19 +396,27 @@ impl LearnerLink for ZenohLearnerLink {
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<RobotMessage>, LinkError> {
         let deadline = Instant::now() + timeout;
         loop {
+            self.acknowledge(false);
             let event = match self.backlog.pop_front() {
                 Some(e) => e,
                 None => {
-                    let left = deadline.saturating_duration_since(Instant::now());
+                    let now = Instant::now();
+                    if now >= deadline && self.gone() {
+                        return Err(LinkError::Disconnected { peer: "robot" });
+                    }
+                    if now >= deadline {
+                        return Ok(None);
+                    }
+                    // Wake up for the next acknowledgement at the latest.
+                    let left = deadline
+                        .saturating_duration_since(now)
+                        .min(Duration::from_millis(ACK_INTERVAL_MS));
                     match self.inbox.recv_timeout(left) {
                         Ok(e) => {
                             self.note(&e);
                             e
                         }
-                        Err(RecvTimeoutError::Timeout) if self.gone() => {
-                            return Err(LinkError::Disconnected { peer: "robot" });
-                        }
-                        Err(RecvTimeoutError::Timeout) => return Ok(None),
+                        Err(RecvTimeoutError::Timeout) => continue,
                         Err(RecvTimeoutError::Disconnected) => {
                             return Err(LinkError::Disconnected { peer: "robot" });
                         }
@@ -319,6 +435,26 @@ impl LearnerLink for ZenohLearnerLink {
 
     fn publish_status(&mut self, status: LearnerStatus) -> Result<(), LinkError> {
         self.publish(&LearnerMessage::Status(status))
+    }
+
+    fn acknowledge_durable(&mut self, transitions: &BTreeMap<u32, u64>) {
+        for (id, n) in transitions {
+            let p = self.robots.entry(*id).or_default();
+            p.durable = p.durable.max(*n);
+        }
+    }
+
+    fn resume_delivery(&mut self, transitions: &BTreeMap<u32, u64>) {
+        for (id, n) in transitions {
+            let p = self.robots.entry(*id).or_default();
+            p.next_sequence[0] = *n;
+            p.durable = *n;
+        }
+    }
+
+    fn finish(&mut self) {
+        self.drain();
+        self.acknowledge(true);
     }
 
     fn stats(&self) -> &LinkStats {

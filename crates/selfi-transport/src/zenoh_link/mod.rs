@@ -18,10 +18,12 @@
 //! fleet's one security file and gives each role its session.
 
 pub mod access_control;
+pub mod delivery;
 pub mod endpoint;
 pub mod fleet_security;
 pub mod inbox;
 pub mod learner_link;
+pub mod outbox;
 pub mod pem_files;
 pub mod robot_link;
 pub mod security_error;
@@ -30,6 +32,7 @@ pub mod zenoh_link_error;
 pub mod zenoh_options;
 
 pub use access_control::{AccessControl, AccessSide};
+pub use delivery::DeliveryStats;
 pub use endpoint::{Endpoint, Protocol};
 pub use fleet_security::{FleetSecurity, Party};
 pub use learner_link::ZenohLearnerLink;

@@ -1,15 +1,23 @@
 //! A robot's end of the Zenoh link: publishes its transitions and status
-//! on `selfi/<fleet>/<robot_id>/…`, receives the learner's weights and
-//! status, and watches the learner's liveliness token.
+//! on `selfi/<fleet>/<robot_id>/…`, receives the learner's weights, status
+//! and acknowledgements, and watches the learner's liveliness token.
 //!
-//! Sending never fails on the network: while no learner is there a message
-//! has nobody to go to and is counted in [`ZenohRobotLink::unsent`] (the
-//! robot keeps driving, SPEC S12); receiving reports
-//! [`LinkError::Disconnected`] once a learner that was there has gone and
-//! everything it sent has been read.
+//! **Delivery** ([`crate::ack`], [`crate::zenoh_link::delivery`]): every
+//! transition is appended to the link's outbox (the crash-safe on-disk
+//! spool with [`ZenohRobotLink::with_spool`], memory otherwise) and kept
+//! until the learner reports it durable; a thread of the link publishes it
+//! while the robot is in sync with a live learner. When the learner's
+//! token goes the robot keeps driving (SPEC S12) and its transitions wait;
+//! on the learner's next acknowledgement the link goes back to the first
+//! transition the learner lacks and publishes everything from there, then
+//! the newest status. Sending never fails on the network; receiving
+//! reports [`LinkError::Disconnected`] once a learner that was there has
+//! gone and everything it sent has been read.
 
 use std::collections::VecDeque;
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use selfi_learn::online::Transition;
@@ -21,12 +29,16 @@ use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
+use zenoh::sample::{Sample, SampleKind};
 
 use crate::keys::{self, FleetName};
-use crate::wire::{Envelope, encode_robot_message};
+use crate::spool::{SpoolConfig, SpoolError, SpoolRecovery, TransitionSpool};
 use crate::wire_error::WireError;
+use crate::wire_limits::WireLimits;
 use crate::wire_receiver::WireReceiver;
-use crate::zenoh_link::inbox::{Inbound, liveliness_callback, message_callback};
+use crate::zenoh_link::delivery::{Command, Deliverer, DelivererParts, DeliveryStats};
+use crate::zenoh_link::inbox::{Inbound, message_callback};
+use crate::zenoh_link::outbox::{MEMORY_OUTBOX_BYTES, Outbox};
 use crate::zenoh_link::zenoh_link_error::ZenohLinkError;
 use crate::zenoh_link::zenoh_options::{ZenohOptions, open_session};
 
@@ -38,8 +50,14 @@ pub struct ZenohRobotLink {
     session: zenoh::Session,
     fleet: FleetName,
     robot_id: u32,
-    transitions: Publisher<'static>,
-    status: Publisher<'static>,
+    /// The publishers, until the deliverer thread starts (first use).
+    publishers: Option<(Publisher<'static>, Publisher<'static>)>,
+    own_limits: WireLimits,
+    outbox: Option<Outbox>,
+    deliverer: Option<JoinHandle<()>>,
+    commands: Sender<Command>,
+    pending_commands: Option<Receiver<Command>>,
+    shared: Arc<Mutex<DeliveryStats>>,
     _subscribers: Vec<Subscriber<()>>,
     _learner_watch: Subscriber<()>,
     _token: LivelinessToken,
@@ -50,9 +68,6 @@ pub struct ZenohRobotLink {
     learner_alive: bool,
     learner_seen: bool,
     actor_version: u64,
-    transition_seq: u64,
-    status_seq: u64,
-    unsent: u64,
     stats: LinkStats,
 }
 
@@ -92,9 +107,11 @@ impl ZenohRobotLink {
         limits: MessageLimits,
     ) -> Result<Self, ZenohLinkError> {
         let session = open_session(options, &format!("robot {robot_id} of fleet `{fleet}`"))?;
+        let own_limits = WireLimits::for_robot_messages(&limits);
         let receiver = WireReceiver::at_robot(fleet.clone(), limits);
         let max = receiver.wire_limits().max_message_bytes;
         let (tx, inbox) = mpsc::channel();
+        let (commands, command_rx) = mpsc::channel();
         let mut subscribers = Vec::new();
         for key in [keys::actor(&fleet), keys::learner_status(&fleet)] {
             let s = session
@@ -104,12 +121,34 @@ impl ZenohRobotLink {
                 .map_err(|e| declare_error("subscriber", &key, e))?;
             subscribers.push(s);
         }
+        let ack_key = keys::ack(&fleet, robot_id);
+        let to_deliverer = commands.clone();
+        let acks = session
+            .declare_subscriber(ack_key.clone())
+            .callback(move |sample: Sample| {
+                if sample.payload().len() <= max {
+                    let key = sample.key_expr().as_str().to_string();
+                    let bytes = sample.payload().to_bytes().into_owned();
+                    let _ = to_deliverer.send(Command::Ack(key, bytes));
+                }
+            })
+            .wait()
+            .map_err(|e| declare_error("subscriber", &ack_key, e))?;
+        subscribers.push(acks);
         let learner_key = keys::learner_alive(&fleet);
+        let to_deliverer = commands.clone();
         let learner_watch = session
             .liveliness()
             .declare_subscriber(learner_key.clone())
             .history(true)
-            .callback(liveliness_callback(tx))
+            .callback(move |sample: Sample| {
+                let alive = sample.kind() == SampleKind::Put;
+                let _ = to_deliverer.send(Command::Learner(alive));
+                let _ = tx.send(Inbound::Liveliness {
+                    key: sample.key_expr().as_str().to_string(),
+                    alive,
+                });
+            })
             .wait()
             .map_err(|e| declare_error("liveliness subscriber", &learner_key, e))?;
         let publisher = |key: String| {
@@ -132,8 +171,13 @@ impl ZenohRobotLink {
             session,
             fleet,
             robot_id,
-            transitions,
-            status,
+            publishers: Some((transitions, status)),
+            own_limits,
+            outbox: Some(Outbox::memory(MEMORY_OUTBOX_BYTES)),
+            deliverer: None,
+            commands,
+            pending_commands: Some(command_rx),
+            shared: Arc::new(Mutex::new(DeliveryStats::default())),
             _subscribers: subscribers,
             _learner_watch: learner_watch,
             _token: token,
@@ -144,11 +188,62 @@ impl ZenohRobotLink {
             learner_alive: false,
             learner_seen: false,
             actor_version: 0,
-            transition_seq: 0,
-            status_seq: 0,
-            unsent: 0,
             stats: LinkStats::default(),
         })
+    }
+
+    /// Keeps the transitions in the crash-safe spool of `config` instead of
+    /// memory (before the link is first used); what a previous process left
+    /// there is sent first (the learner drops what it already has).
+    ///
+    /// # Errors
+    ///
+    /// The [`SpoolError`] of a spool that cannot be opened.
+    pub fn with_spool(mut self, config: SpoolConfig) -> Result<(Self, SpoolRecovery), SpoolError> {
+        let (spool, recovery) = TransitionSpool::open(config)?;
+        if self.outbox.is_some() {
+            self.outbox = Some(Outbox::Disk(spool));
+        }
+        Ok((self, recovery))
+    }
+
+    /// Starts the deliverer thread (on first use).
+    fn start_deliverer(&mut self) {
+        let (Some((transitions, status)), Some(outbox), Some(commands)) = (
+            self.publishers.take(),
+            self.outbox.take(),
+            self.pending_commands.take(),
+        ) else {
+            return;
+        };
+        let deliverer = Deliverer::new(DelivererParts {
+            robot_id: self.robot_id,
+            fleet: self.fleet.clone(),
+            transitions,
+            status,
+            receiver: self.receiver.clone(),
+            own_limits: self.own_limits,
+            outbox,
+            shared: Arc::clone(&self.shared),
+        });
+        let spawned = std::thread::Builder::new()
+            .name(format!("selfi-robot-{}-delivery", self.robot_id))
+            .spawn(move || deliverer.run(commands));
+        match spawned {
+            Ok(handle) => self.deliverer = Some(handle),
+            Err(e) => tracing::error!(
+                "robot {}: could not start the delivery thread: {e}",
+                self.robot_id
+            ),
+        }
+    }
+
+    /// Stops the deliverer thread (the spool is `fsync`ed).
+    fn stop_deliverer(&mut self) {
+        let _ = self.commands.send(Command::Stop);
+        if let Some(handle) = self.deliverer.take() {
+            let _ = handle.join();
+        }
     }
 
     /// Treats weights of `version` and older as already received (the
@@ -170,8 +265,11 @@ impl ZenohRobotLink {
         let deadline = Instant::now() + timeout;
         loop {
             self.drain_liveliness();
-            if self.learner_alive && self.matching(&self.transitions) && self.matching(&self.status)
-            {
+            let reached = self
+                .publishers
+                .as_ref()
+                .is_none_or(|(t, s)| self.matching(t) && self.matching(s));
+            if self.learner_alive && reached {
                 return Ok(());
             }
             if Instant::now() >= deadline {
@@ -191,10 +289,34 @@ impl ZenohRobotLink {
         self.learner_alive
     }
 
-    /// Messages sent while no learner was there (lost: the on-disk spool
-    /// that would keep them is not built yet).
+    /// Transitions the learner has not acknowledged receiving (queued while
+    /// it is away, or in flight).
     pub fn unsent(&self) -> u64 {
-        self.unsent
+        self.delivery().unacknowledged
+    }
+
+    /// Where delivery stands (as of the deliverer's last look).
+    pub fn delivery(&self) -> DeliveryStats {
+        self.shared.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+
+    /// Waits until the learner has acknowledged every transition and the
+    /// newest status, at most `timeout`; returns the transitions still
+    /// unacknowledged (0: all delivered). The spool is `fsync`ed first.
+    pub fn deliver(&mut self, timeout: Duration) -> u64 {
+        self.start_deliverer();
+        let (reply, answer) = mpsc::channel();
+        let deadline = Instant::now() + timeout;
+        if self
+            .commands
+            .send(Command::Deliver(deadline, reply))
+            .is_err()
+        {
+            return self.unsent();
+        }
+        answer
+            .recv_timeout(timeout + Duration::from_secs(1))
+            .unwrap_or_else(|_| self.unsent())
     }
 
     /// The robot id.
@@ -202,9 +324,11 @@ impl ZenohRobotLink {
         self.robot_id
     }
 
-    /// Closes the session, first sending what is queued (Zenoh drains its
-    /// queues on close).
-    pub fn close(self) {
+    /// Stops the delivery thread (what is not delivered stays in the
+    /// spool) and closes the session, first sending what is queued (Zenoh
+    /// drains its queues on close).
+    pub fn close(mut self) {
+        self.stop_deliverer();
         let _ = self.session.close().wait();
     }
 
@@ -228,36 +352,6 @@ impl ZenohRobotLink {
             self.learner_alive = *alive;
             self.learner_seen |= *alive;
         }
-    }
-
-    fn publish(&mut self, message: &RobotMessage) -> Result<(), LinkError> {
-        let alive = self.learner_alive();
-        let (publisher, sequence) = match message {
-            RobotMessage::Transition(_) => (&self.transitions, &mut self.transition_seq),
-            RobotMessage::Status(_) => (&self.status, &mut self.status_seq),
-        };
-        let envelope = Envelope::new(self.fleet.clone(), *sequence, self.actor_version);
-        let bytes = match encode_robot_message(&envelope, message) {
-            Ok(b) => b,
-            Err(e) => {
-                // A message this build cannot encode (another schema
-                // version): the same as one the learner would refuse.
-                tracing::warn!("robot {}: not sent: {e}", self.robot_id);
-                return Ok(());
-            }
-        };
-        *sequence += 1;
-        if !alive {
-            self.unsent += 1;
-        }
-        match publisher.put(bytes).wait() {
-            Ok(()) => self.stats.sent += 1,
-            Err(e) => {
-                self.unsent += 1;
-                tracing::warn!("robot {}: zenoh put failed: {e}", self.robot_id);
-            }
-        }
-        Ok(())
     }
 
     /// A received event as a valid message; `None` if it was not one.
@@ -329,14 +423,25 @@ pub(crate) fn count_drop(stats: &mut LinkStats, role: &'static str, key: &str, e
 
 impl RobotLink for ZenohRobotLink {
     fn send_transition(&mut self, transition: Transition) -> Result<(), LinkError> {
-        self.publish(&RobotMessage::Transition(Box::new(TransitionMessage::new(
-            transition,
-        ))))
+        self.start_deliverer();
+        let message = RobotMessage::Transition(Box::new(TransitionMessage::new(transition)));
+        let _ = self
+            .commands
+            .send(Command::Transition(Box::new(message), self.actor_version));
+        self.stats.sent += 1;
+        Ok(())
     }
 
     fn send_status(&mut self, status: RobotStatus) -> Result<(), LinkError> {
+        self.start_deliverer();
         self.actor_version = status.actor_version;
-        self.publish(&RobotMessage::Status(status))
+        let _ = self.commands.send(Command::Status(status));
+        self.stats.sent += 1;
+        Ok(())
+    }
+
+    fn deliver_all(&mut self, timeout: Duration) -> u64 {
+        self.deliver(timeout)
     }
 
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<LearnerMessage>, LinkError> {
@@ -371,5 +476,11 @@ impl RobotLink for ZenohRobotLink {
 
     fn stats(&self) -> &LinkStats {
         &self.stats
+    }
+}
+
+impl Drop for ZenohRobotLink {
+    fn drop(&mut self) {
+        self.stop_deliverer();
     }
 }

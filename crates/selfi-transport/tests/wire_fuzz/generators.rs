@@ -168,6 +168,7 @@ pub(crate) fn key_of(kind: MessageKind, robot_id: u32) -> String {
         MessageKind::RobotStatus => keys::robot_status(&f, robot_id),
         MessageKind::ActorWeights => keys::actor(&f),
         MessageKind::LearnerStatus => keys::learner_status(&f),
+        MessageKind::TransitionAck => keys::ack(&f, robot_id),
     }
 }
 

@@ -1,0 +1,186 @@
+//! Faults between `selfi learner` and `selfi robot` over Zenoh on loopback
+//! (issue 12, fault injection; tiny preset): the learner killed with
+//! SIGKILL in the middle of the run and started again with `--resume`,
+//! while the robot drives on. The learner ends with every transition the
+//! robot produced exactly once (its replay file's (episode, step) pairs are
+//! the robot's steps, each once) and the robot reports nothing undelivered.
+
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use selfi_learn::{ActorOutput, NetworkPreset, PolicyConfig, cpu_device};
+
+const DEADLINE: Duration = Duration::from_secs(300);
+
+/// 200 s of robot time (600 steps), a checkpoint every 60 fleet steps.
+const RUN: &str = r#"
+checkpoint_every_steps = 60
+robot_timeout_s = 120.0
+
+[robot]
+sync_timeout_s = 120.0
+
+[episode]
+max_time = 200.0
+
+[schedule]
+updates = 1
+per_robot_steps = 3
+learning_starts = 12
+publish_every = 4
+weight_latency_steps = 2
+
+[selfi]
+online_batch = 8
+offline_batch = 0
+
+[selfi.objective]
+pedestrian_weight = 0.0
+"#;
+
+fn selfi() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_selfi"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("selfi-fleet-faults-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn free_endpoint() -> String {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    format!("tcp/127.0.0.1:{}", listener.local_addr().unwrap().port())
+}
+
+fn learner(dir: &Path, endpoint: &str, out: &Path, resume: bool) -> Child {
+    let mut c = selfi();
+    c.args([
+        "learner", "--fleet", "faults", "--listen", endpoint, "--seed", "1",
+    ])
+    .arg("--init")
+    .arg(dir.join("sacson.safetensors"))
+    .arg("--config")
+    .arg(dir.join("run.toml"))
+    .arg("--out")
+    .arg(out)
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped());
+    if resume {
+        c.arg("--resume");
+    }
+    c.spawn().unwrap()
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn u64_column(st: &safetensors::SafeTensors<'_>, name: &str) -> Vec<u64> {
+    st.tensor(name)
+        .unwrap()
+        .data()
+        .chunks_exact(8)
+        .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+        .collect()
+}
+
+fn wait(mut child: Child, name: &str, start: Instant) -> std::process::Output {
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > DEADLINE {
+            let _ = child.kill();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        o.status.success(),
+        "{name} failed ({}):\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+#[test]
+fn a_learner_killed_with_sigkill_resumes_and_nothing_is_lost_or_duplicated() {
+    let dir = tmp("sigkill");
+    let config = PolicyConfig::from_preset(NetworkPreset::Tiny, ActorOutput::Sequence);
+    let policy = config.init_seeded(&cpu_device(), 5);
+    policy
+        .save(
+            &dir.join("sacson.safetensors"),
+            config.checkpoint_meta("sacson"),
+        )
+        .unwrap();
+    std::fs::write(dir.join("run.toml"), RUN).unwrap();
+    let endpoint = free_endpoint();
+    let (l_out, r_out) = (dir.join("learner"), dir.join("robot"));
+    let start = Instant::now();
+
+    let mut first = learner(&dir, &endpoint, &l_out, false);
+    let robot = selfi()
+        .args(["robot", "--fleet", "faults", "--connect", &endpoint])
+        .args(["--scenario", "env1", "--robot-id", "4", "--seed", "3"])
+        .arg("--init")
+        .arg(dir.join("sacson.safetensors"))
+        .arg("--config")
+        .arg(dir.join("run.toml"))
+        .arg("--out")
+        .arg(&r_out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+
+    // Kill the learner (SIGKILL) once it has written a checkpoint.
+    let checkpoint = l_out.join("checkpoint.safetensors");
+    while !checkpoint.is_file() {
+        assert!(
+            first.try_wait().unwrap().is_none(),
+            "the learner ended before its first checkpoint"
+        );
+        assert!(start.elapsed() < DEADLINE, "no learner checkpoint");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    first.kill().unwrap();
+    let _ = first.wait();
+    assert!(
+        !l_out.join("learner.json").exists(),
+        "the learner finished before it was killed: make the run longer"
+    );
+    // The robot drives on without it for a while.
+    std::thread::sleep(Duration::from_secs(2));
+    let second = learner(&dir, &endpoint, &l_out, true);
+    wait(robot, "robot", start);
+    wait(second, "resumed learner", start);
+
+    let r = json(&r_out.join("robot.json"));
+    let l = json(&l_out.join("learner.json"));
+    assert_eq!(r["undelivered"], 0, "{r}");
+    let sent = r["robot"]["transitions_sent"].as_u64().unwrap();
+    assert!(sent > 100, "{r}");
+    assert_eq!(l["online_transitions"], sent, "{l}");
+    let bytes = std::fs::read(l_out.join("replay.safetensors")).unwrap();
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let pairs: Vec<(u64, u64)> = u64_column(&st, "episode")
+        .into_iter()
+        .zip(u64_column(&st, "step"))
+        .collect();
+    let mut unique = pairs.clone();
+    unique.sort_unstable();
+    unique.dedup();
+    assert_eq!(unique.len(), pairs.len(), "duplicated transitions");
+    assert_eq!(pairs.len() as u64, sent, "lost transitions");
+    let steps: Vec<u64> = pairs.iter().map(|p| p.1).collect();
+    let mut sorted = steps.clone();
+    sorted.sort_unstable();
+    assert_eq!(steps, sorted, "the buffer is not in the robot's order");
+    let _ = std::fs::remove_dir_all(&dir);
+}
