@@ -232,7 +232,11 @@ pub fn run(data: &[u8]) -> Option<Outcome> {
 
 /// The receiver refuses what the decoder refuses, with the same error
 /// unless its key check came first; what it refuses after decoding is a
-/// key, fleet or validation matter.
+/// key, fleet or validation matter. A safetensors structure error only has
+/// to be of the same kind: when several tensors are bad, which one
+/// safetensors 0.8 names follows its hash map's order, which changes from
+/// one parse to the next (found by this target: two tensors with the same
+/// offsets).
 fn agree<M: PartialEq + std::fmt::Debug>(
     decoded: &Result<Decoded<M>, WireError>,
     received: &Result<Decoded<M>, WireError>,
@@ -250,7 +254,12 @@ fn agree<M: PartialEq + std::fmt::Debug>(
             "decoded, but the receiver refused it: {r}"
         ),
         (Err(d), Err(r)) => assert!(
-            r == d || matches!(r, WireError::Key(_) | WireError::WrongFleet { .. }),
+            r == d
+                || matches!(r, WireError::Key(_) | WireError::WrongFleet { .. })
+                || matches!(
+                    (d, r),
+                    (WireError::Safetensors { .. }, WireError::Safetensors { .. })
+                ),
             "decoder: {d}; receiver: {r}"
         ),
         (Err(d), Ok(_)) => panic!("the receiver accepted what the decoder refused: {d}"),
