@@ -22,6 +22,12 @@ Usage (release build; the demo's CPU-preset policy and PedNet):
       --init assets/demo/sacson-cpu-f16.safetensors \\
       --pednet assets/demo/pednet.safetensors --data data/default
 
+With `--outage-s 60` the learner is killed (SIGKILL) `--outage-at` seconds
+into the run (after its first checkpoint), left down for that long, and
+started again with `--resume`; the report then also counts, from the
+learner's replay file, transitions lost and duplicated across the outage
+(by robot id, episode and step).
+
 Only the standard library is used.
 """
 
@@ -31,6 +37,7 @@ import json
 import os
 import socket
 import statistics
+import struct
 import subprocess
 import sys
 import time
@@ -61,6 +68,21 @@ def read_csv(path):
         return list(csv.DictReader(f))
 
 
+def replay_keys(path):
+    """(robot_id, episode, step) of every transition in a replay file."""
+    data = Path(path).read_bytes()
+    (n,) = struct.unpack("<Q", data[:8])
+    header = json.loads(data[8:8 + n])
+    body = data[8 + n:]
+
+    def column(name, fmt, size):
+        start, end = header[name]["data_offsets"]
+        raw = body[start:end]
+        return struct.unpack(f"<{len(raw) // size}{fmt}", raw)
+
+    return list(zip(column("robot_id", "I", 4), column("episode", "Q", 8), column("step", "Q", 8)))
+
+
 def percentile(values, q):
     if not values:
         return None
@@ -81,6 +103,10 @@ def main():
     p.add_argument("--method", default="selfi")
     p.add_argument("--selfi", default=str(HERE.parent / "target" / "release" / "selfi"))
     p.add_argument("--warmup", type=float, default=60.0, help="seconds before the first sample")
+    p.add_argument("--outage-s", type=float, help="kill the learner for this long, then --resume")
+    p.add_argument("--outage-at", type=float, default=60.0, help="seconds into the run")
+    p.add_argument("--checkpoint-every", type=int,
+                   help="learner checkpoint every this many fleet steps (default: the config's 900)")
     args = p.parse_args()
 
     if not Path(args.selfi).is_file():
@@ -92,7 +118,9 @@ def main():
     config = args.out / "fleet.toml"
     config.write_text(
         "# written by scripts/bench_fleet.py\n"
-        "robot_timeout_s = 600.0\n\n"
+        "robot_timeout_s = 600.0\n"
+        + (f"checkpoint_every_steps = {args.checkpoint_every}\n" if args.checkpoint_every else "")
+        + "\n"
         "[episode]\n"
         f"laps = 1000\nmax_time = {seconds:.1f}\n"
     )
@@ -122,8 +150,20 @@ def main():
 
     first = last = None
     deadline = started + seconds + 900
+    outage = None
     while any(pr.poll() is None for pr in procs.values()):
         now = time.time()
+        checkpoint = args.out / "learner" / "checkpoint.safetensors"
+        if (args.outage_s and outage is None and now - started >= args.outage_at
+                and checkpoint.is_file()):
+            procs["learner"].kill()
+            procs["learner"].wait()
+            killed = time.time()
+            time.sleep(args.outage_s)
+            procs["learner"] = spawn("learner-resumed", learner_cmd + ["--resume"])
+            outage = {"killed_at_s": round(killed - started, 1),
+                      "down_s": round(time.time() - killed, 1)}
+            continue
         if first is None and now - started >= args.warmup:
             first = {n: sample(pr.pid) for n, pr in procs.items()}
         if now - started <= seconds - 15:
@@ -179,6 +219,15 @@ def main():
             for n in procs
         },
     }
+    keys = replay_keys(args.out / "learner" / "replay.safetensors")
+    result["replay_transitions"] = len(keys)
+    result["replay_duplicated"] = len(keys) - len(set(keys))
+    result["replay_lost"] = sent - len(set(keys))
+    result["undelivered"] = sum(
+        json.loads((args.out / f"robot-{i}" / "robot.json").read_text())["undelivered"]
+        for i in range(args.robots))
+    if outage:
+        result["outage"] = outage
     (args.out / "bench.json").write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
 

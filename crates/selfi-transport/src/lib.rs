@@ -47,8 +47,9 @@
 //!
 //! Fuzzing: `tests/wire_fuzz.rs` runs seeded mutated and random buffers
 //! through the decoder and the receiver (see its header for the families,
-//! the measured rate and `SELFI_FUZZ_ITERS` for long runs); there is no
-//! `cargo fuzz` target.
+//! the measured rate and `SELFI_FUZZ_ITERS` for long runs); `fuzz/` holds a
+//! `cargo fuzz` target (`wire_decode`) for long coverage-guided runs, see
+//! `fuzz/README.md`.
 
 pub mod ack;
 mod excerpt;
