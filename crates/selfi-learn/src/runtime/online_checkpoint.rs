@@ -172,19 +172,56 @@ pub fn write_run_checkpoint(
     learner: &LearnerProgress,
     robot: &RobotSnapshot,
 ) -> Result<PathBuf, RuntimeError> {
-    let replay_name = replay_file_name(robot.steps);
-    buffer.save_online(&dir.join(&replay_name))?;
+    let learner_side = LearnerSide {
+        policy_config,
+        run_config,
+        method,
+        buffer,
+        learner,
+    };
+    write_checkpoint(dir, learner_side, robot.steps, |writer| {
+        add_robot_state(writer, robot)
+    })
+}
 
-    let meta = policy_config
-        .checkpoint_meta(method.name())
-        .with_counter(STEPS_COUNTER, robot.steps)
-        .with_counter(UPDATES_COUNTER, method.updates())
-        .with_config(run_config);
+/// What every checkpoint holds of the learner.
+struct LearnerSide<'a> {
+    policy_config: &'a PolicyConfig,
+    run_config: serde_json::Value,
+    method: &'a dyn Method,
+    buffer: &'a ReplayBuffer,
+    learner: &'a LearnerProgress,
+}
+
+/// Writes the replay file of step `steps`, then the checkpoint: the
+/// learner's side and what `add_side` adds (the robot's snapshot, or the
+/// fleet's state); then removes older replay files.
+fn write_checkpoint(
+    dir: &Path,
+    side: LearnerSide<'_>,
+    steps: u64,
+    add_side: impl FnOnce(&mut CheckpointWriter),
+) -> Result<PathBuf, RuntimeError> {
+    let replay_name = replay_file_name(steps);
+    side.buffer.save_online(&dir.join(&replay_name))?;
+    let meta = side
+        .policy_config
+        .checkpoint_meta(side.method.name())
+        .with_counter(STEPS_COUNTER, steps)
+        .with_counter(UPDATES_COUNTER, side.method.updates())
+        .with_config(side.run_config);
     let mut writer = CheckpointWriter::new(meta);
-    method.save(&mut writer)?;
+    side.method.save(&mut writer)?;
+    add_learner_state(&mut writer, side.learner, &replay_name);
+    add_side(&mut writer);
+    let path = dir.join(CHECKPOINT_FILE);
+    writer.write(&path)?;
+    remove_other_replays(dir, &replay_name);
+    Ok(path)
+}
 
-    add_learner_state(&mut writer, learner, &replay_name);
-
+/// `runtime.robot.*`: the robot's snapshot.
+fn add_robot_state(writer: &mut CheckpointWriter, robot: &RobotSnapshot) {
     let robot_state = RobotState {
         steps: robot.steps,
         finished: robot.finished,
@@ -198,28 +235,20 @@ pub fn write_run_checkpoint(
         stats: robot.stats.clone(),
         swaps: robot.swaps.clone(),
     };
-    add_bytes(
-        &mut writer,
-        "runtime.robot.state",
-        &json_bytes(&robot_state),
-    );
+    add_bytes(writer, "runtime.robot.state", &json_bytes(&robot_state));
     writer.add_tensor(
         "runtime.robot.actions",
         vec![robot.actions.len(), 2],
         robot.actions.iter().flatten().copied().collect(),
     );
-    add_bytes(&mut writer, "runtime.robot.actor", &robot.actor.bytes);
+    add_bytes(writer, "runtime.robot.actor", &robot.actor.bytes);
     for (i, w) in robot.queued.iter().enumerate() {
         add_bytes(
-            &mut writer,
+            writer,
             &format!("runtime.robot.queued.{i}"),
             &w.weights.bytes,
         );
     }
-    let path = dir.join(CHECKPOINT_FILE);
-    writer.write(&path)?;
-    remove_other_replays(dir, &replay_name);
-    Ok(path)
 }
 
 /// The checkpoint now names `replay_name`: older replay files may go.
@@ -337,21 +366,16 @@ pub fn write_learner_checkpoint(
     learner: &LearnerProgress,
     fleet: &FleetProgress,
 ) -> Result<PathBuf, RuntimeError> {
-    let replay_name = replay_file_name(fleet.fleet_steps);
-    buffer.save_online(&dir.join(&replay_name))?;
-    let meta = policy_config
-        .checkpoint_meta(method.name())
-        .with_counter(STEPS_COUNTER, fleet.fleet_steps)
-        .with_counter(UPDATES_COUNTER, method.updates())
-        .with_config(run_config);
-    let mut writer = CheckpointWriter::new(meta);
-    method.save(&mut writer)?;
-    add_learner_state(&mut writer, learner, &replay_name);
-    add_bytes(&mut writer, "runtime.fleet.state", &json_bytes(fleet));
-    let path = dir.join(CHECKPOINT_FILE);
-    writer.write(&path)?;
-    remove_other_replays(dir, &replay_name);
-    Ok(path)
+    let learner_side = LearnerSide {
+        policy_config,
+        run_config,
+        method,
+        buffer,
+        learner,
+    };
+    write_checkpoint(dir, learner_side, fleet.fleet_steps, |writer| {
+        add_bytes(writer, "runtime.fleet.state", &json_bytes(fleet));
+    })
 }
 
 /// Reads the checkpoint of the networked learner in `dir`.
