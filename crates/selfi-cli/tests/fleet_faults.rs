@@ -1,9 +1,12 @@
 //! Faults between `selfi learner` and `selfi robot` over Zenoh on loopback
 //! (issue 12, fault injection; tiny preset): the learner killed with
 //! SIGKILL in the middle of the run and started again with `--resume`,
-//! while the robot drives on. The learner ends with every transition the
+//! while the robot drives on; the learner ends with every transition the
 //! robot produced exactly once (its replay file's (episode, step) pairs are
 //! the robot's steps, each once) and the robot reports nothing undelivered.
+//! And a robot process killed with SIGKILL and started again on its spool:
+//! the learner gets what the first process had spooled, once, then the new
+//! process's transitions.
 
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
@@ -86,6 +89,47 @@ fn u64_column(st: &safetensors::SafeTensors<'_>, name: &str) -> Vec<u64> {
         .data()
         .chunks_exact(8)
         .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+        .collect()
+}
+
+fn robot(dir: &Path, endpoint: &str, out: &Path, extra: &[&str]) -> Child {
+    selfi()
+        .args(["robot", "--fleet", "faults", "--connect", endpoint])
+        .args(["--scenario", "env1", "--robot-id", "4", "--seed", "3"])
+        .arg("--init")
+        .arg(dir.join("sacson.safetensors"))
+        .arg("--config")
+        .arg(dir.join("run.toml"))
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn setup(name: &str) -> PathBuf {
+    let dir = tmp(name);
+    let config = PolicyConfig::from_preset(NetworkPreset::Tiny, ActorOutput::Sequence);
+    let policy = config.init_seeded(&cpu_device(), 5);
+    policy
+        .save(
+            &dir.join("sacson.safetensors"),
+            config.checkpoint_meta("sacson"),
+        )
+        .unwrap();
+    std::fs::write(dir.join("run.toml"), RUN).unwrap();
+    dir
+}
+
+/// `(episode, step)` of every transition in a replay file, in buffer order.
+fn replay_pairs(path: &Path) -> Vec<(u64, u64)> {
+    let bytes = std::fs::read(path).unwrap();
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    u64_column(&st, "episode")
+        .into_iter()
+        .zip(u64_column(&st, "step"))
         .collect()
 }
 
@@ -182,5 +226,69 @@ fn a_learner_killed_with_sigkill_resumes_and_nothing_is_lost_or_duplicated() {
     let mut sorted = steps.clone();
     sorted.sort_unstable();
     assert_eq!(steps, sorted, "the buffer is not in the robot's order");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_robot_killed_with_sigkill_and_restarted_on_its_spool_resends_it_once() {
+    let dir = setup("robot-kill");
+    let endpoint = free_endpoint();
+    let (l_out, spool) = (dir.join("learner"), dir.join("spool"));
+    let start = Instant::now();
+    let learner = learner(&dir, &endpoint, &l_out, false);
+    let spool_arg = spool.to_str().unwrap();
+    let mut first = robot(
+        &dir,
+        &endpoint,
+        &dir.join("robot-a"),
+        &["--spool", spool_arg],
+    );
+    // Kill the first robot process once the learner has checkpointed some of it.
+    while !l_out.join("checkpoint.safetensors").is_file() {
+        assert!(
+            first.try_wait().unwrap().is_none(),
+            "the robot ended too soon"
+        );
+        assert!(start.elapsed() < DEADLINE, "no learner checkpoint");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    first.kill().unwrap();
+    let _ = first.wait();
+    assert!(
+        !dir.join("robot-a/robot.json").exists(),
+        "the robot finished before it was killed"
+    );
+    let second = robot(
+        &dir,
+        &endpoint,
+        &dir.join("robot-b"),
+        &["--spool", spool_arg],
+    );
+    wait(second, "restarted robot", start);
+    wait(learner, "learner", start);
+
+    let b = json(&dir.join("robot-b/robot.json"));
+    assert_eq!(b["undelivered"], 0, "{b}");
+    let sent_b = b["robot"]["transitions_sent"].as_u64().unwrap() as usize;
+    let l = json(&l_out.join("learner.json"));
+    let pairs = replay_pairs(&l_out.join("replay.safetensors"));
+    assert_eq!(l["online_transitions"], pairs.len() as u64);
+    assert!(
+        pairs.len() > sent_b,
+        "nothing of the first process reached the learner"
+    );
+    // The first process's transitions, then the second's: each part once,
+    // in its robot's order (both start at step 0 of episode 0).
+    let (a_part, b_part) = pairs.split_at(pairs.len() - sent_b);
+    for (name, part) in [("first", a_part), ("second", b_part)] {
+        let mut sorted = part.to_vec();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(
+            sorted, part,
+            "the {name} process's transitions are lost, repeated or reordered"
+        );
+    }
+    assert_eq!(b_part.first().map(|p| p.1), Some(0));
     let _ = std::fs::remove_dir_all(&dir);
 }
