@@ -9,33 +9,16 @@
 //! Every test takes its own free port (bound to port 0, then released), so
 //! the tests run in parallel.
 
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use selfi_learn::{ActorOutput, NetworkPreset, PolicyConfig, cpu_device};
+mod fleet_support;
+
+use fleet_support::{free_endpoint, selfi, tiny_checkpoint, tmp};
 
 /// The longest any process of these tests may run.
 const DEADLINE: Duration = Duration::from_secs(240);
-
-fn selfi() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_selfi"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("selfi-fleet-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// A tiny (H = 16) SACSoN-shaped policy checkpoint.
-fn tiny_checkpoint(path: &Path) {
-    let config = PolicyConfig::from_preset(NetworkPreset::Tiny, ActorOutput::Sequence);
-    let policy = config.init_seeded(&cpu_device(), 5);
-    policy.save(path, config.checkpoint_meta("sacson")).unwrap();
-}
 
 /// `selfi train`'s tiny run (tests/train_cli.rs): 20 s of training (60
 /// steps), 16 updates, weights every 4.
@@ -67,13 +50,6 @@ pedestrian_weight = 0.0
 max_time = 8.0
 "#;
 
-/// A loopback endpoint on a port that was free a moment ago.
-fn free_endpoint() -> String {
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let port = listener.local_addr().unwrap().port();
-    format!("tcp/127.0.0.1:{port}")
-}
-
 struct Fixture {
     dir: PathBuf,
     init: PathBuf,
@@ -81,7 +57,7 @@ struct Fixture {
 }
 
 fn fixture(name: &str) -> Fixture {
-    let dir = tmp(name);
+    let dir = tmp("fleet-cli", name);
     let init = dir.join("sacson.safetensors");
     tiny_checkpoint(&init);
     let cfg = dir.join("tiny.toml");

@@ -8,12 +8,13 @@
 //! the learner gets what the first process had spooled, once, then the new
 //! process's transitions.
 
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use selfi_learn::{ActorOutput, NetworkPreset, PolicyConfig, cpu_device};
+mod fleet_support;
+
+use fleet_support::{free_endpoint, selfi, tiny_checkpoint, tmp};
 
 const DEADLINE: Duration = Duration::from_secs(300);
 
@@ -42,22 +43,6 @@ offline_batch = 0
 [selfi.objective]
 pedestrian_weight = 0.0
 "#;
-
-fn selfi() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_selfi"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("selfi-fleet-faults-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn free_endpoint() -> String {
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    format!("tcp/127.0.0.1:{}", listener.local_addr().unwrap().port())
-}
 
 fn learner(dir: &Path, endpoint: &str, out: &Path, resume: bool) -> Child {
     let mut c = selfi();
@@ -109,16 +94,10 @@ fn robot(dir: &Path, endpoint: &str, out: &Path, extra: &[&str]) -> Child {
         .unwrap()
 }
 
+/// A fresh directory with the tiny policy and [`RUN`].
 fn setup(name: &str) -> PathBuf {
-    let dir = tmp(name);
-    let config = PolicyConfig::from_preset(NetworkPreset::Tiny, ActorOutput::Sequence);
-    let policy = config.init_seeded(&cpu_device(), 5);
-    policy
-        .save(
-            &dir.join("sacson.safetensors"),
-            config.checkpoint_meta("sacson"),
-        )
-        .unwrap();
+    let dir = tmp("fleet-faults", name);
+    tiny_checkpoint(&dir.join("sacson.safetensors"));
     std::fs::write(dir.join("run.toml"), RUN).unwrap();
     dir
 }
@@ -153,16 +132,7 @@ fn wait(mut child: Child, name: &str, start: Instant) -> std::process::Output {
 
 #[test]
 fn a_learner_killed_with_sigkill_resumes_and_nothing_is_lost_or_duplicated() {
-    let dir = tmp("sigkill");
-    let config = PolicyConfig::from_preset(NetworkPreset::Tiny, ActorOutput::Sequence);
-    let policy = config.init_seeded(&cpu_device(), 5);
-    policy
-        .save(
-            &dir.join("sacson.safetensors"),
-            config.checkpoint_meta("sacson"),
-        )
-        .unwrap();
-    std::fs::write(dir.join("run.toml"), RUN).unwrap();
+    let dir = setup("sigkill");
     let endpoint = free_endpoint();
     let (l_out, r_out) = (dir.join("learner"), dir.join("robot"));
     let start = Instant::now();

@@ -12,13 +12,14 @@
 //! eclipse-zenoh==1.10.2`; `.ci/run` installs it in its venv).
 
 use std::io::{BufRead, BufReader};
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use selfi_learn::{ActorOutput, NetworkPreset, PolicyConfig, cpu_device};
+mod fleet_support;
+
+use fleet_support::{free_endpoint, selfi, tiny_checkpoint, tmp};
 use serde_json::Value;
 
 /// The longest the networked run may take.
@@ -74,17 +75,6 @@ fn python() -> Result<String, String> {
         )),
         Err(e) => Err(format!("cannot run `{python}`: {e}")),
     }
-}
-
-fn selfi() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_selfi"))
-}
-
-/// A loopback endpoint on a port that was free a moment ago.
-fn free_endpoint() -> String {
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let port = listener.local_addr().unwrap().port();
-    format!("tcp/127.0.0.1:{port}")
 }
 
 /// Kills a child still running when dropped (a failed assertion must not
@@ -151,15 +141,9 @@ fn watch_fleet_script_reads_a_live_fleet() {
         String::from_utf8_lossy(&o.stderr)
     );
 
-    let dir = std::env::temp_dir().join(format!("selfi-watch-fleet-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = tmp("watch-fleet", "run");
     let init = dir.join("sacson.safetensors");
-    let config = PolicyConfig::from_preset(NetworkPreset::Tiny, ActorOutput::Sequence);
-    let policy = config.init_seeded(&cpu_device(), 5);
-    policy
-        .save(&init, config.checkpoint_meta("sacson"))
-        .unwrap();
+    tiny_checkpoint(&init);
     let cfg = dir.join("tiny.toml");
     std::fs::write(&cfg, TINY_RUN).unwrap();
     let (fleet, endpoint) = ("watched", free_endpoint());
